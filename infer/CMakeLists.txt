@@ -5,5 +5,6 @@ add_library(tddm_infer STATIC
   planner.cpp
   open_loop.cpp
   plan_svg.cpp
+  probe.cpp
 )
 target_link_libraries(tddm_infer PUBLIC tddm_nn tddm_sim tddm_data tddm_autograd tddm_util)

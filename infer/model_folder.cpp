@@ -17,6 +17,10 @@ ModelFolder load_model_folder(const std::string& dir, const std::vector<std::str
   const std::string cfg_path = (fs::path(dir) / "config.json").string();
   f.config = load_json_file(cfg_path);
   TDDM_CHECK(f.config.contains("model") && f.config.contains("inference"), cfg_path, ": needs keys 'model' and 'inference'");
+  // Folders exported before the format was versioned carry no version: they are version 1.
+  const json version = f.config.value("format_version", json(kModelFolderVersion));
+  TDDM_CHECK(version.is_number_integer() && version.get<int>() == kModelFolderVersion, cfg_path, ": key 'format_version' is ",
+             version.dump(), ", this build reads model folders of version ", kModelFolderVersion);
   f.model_config = nn::ModelConfig::from_json(f.config["model"], cfg_path);
   // Inference overrides: infer.<key>=value.
   json root = {{"infer", f.config["inference"]}};

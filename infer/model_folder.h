@@ -15,6 +15,10 @@
 
 namespace tddm::infer {
 
+// config.json's "format_version"; raised whenever a change makes older folders plan differently or
+// fail to load (the committed models/ folders are loaded by a test, so such a change is seen).
+constexpr int kModelFolderVersion = 1;
+
 struct ModelFolder {
   std::string dir;
   json config;

@@ -9,12 +9,14 @@ void OpenLoopMetrics::add(const OpenLoopMetrics& o) {
   count += o.count;
   ade2 += o.ade2, ade4 += o.ade4, ade8 += o.ade8, fde2 += o.fde2, fde4 += o.fde4, fde8 += o.fde8;
   miss += o.miss, collision += o.collision, off_lane += o.off_lane;
+  anchor_count += o.anchor_count, anchor_first += o.anchor_first, anchor_last += o.anchor_last;
 }
 
 OpenLoopMetrics OpenLoopMetrics::mean() const {
   OpenLoopMetrics m = *this;
   if (count == 0) return m;
   for (double* v : {&m.ade2, &m.ade4, &m.ade8, &m.fde2, &m.fde4, &m.fde8, &m.miss, &m.collision, &m.off_lane}) *v /= count;
+  if (anchor_count > 0) m.anchor_first /= anchor_count, m.anchor_last /= anchor_count;
   return m;
 }
 
@@ -94,7 +96,7 @@ std::vector<data::Pose> constant_velocity_plan(const data::SceneSample& s) {
   return plan;
 }
 
-std::vector<data::Pose> nearest_anchor(const data::Anchors& anchors, const std::vector<data::Pose>& plan) {
+int nearest_anchor_index(const data::Anchors& anchors, const std::vector<data::Pose>& plan) {
   int best = 0;
   double best_d = 1e300;
   for (int k = 0; k < anchors.k; ++k) {
@@ -105,6 +107,20 @@ std::vector<data::Pose> nearest_anchor(const data::Anchors& anchors, const std::
     }
     if (d < best_d) best_d = d, best = k;
   }
+  return best;
+}
+
+std::vector<data::Pose> expert_future(const data::SceneSample& s) {
+  std::vector<data::Pose> out;
+  for (int t = 0; t < data::kFuture; ++t) {
+    const float* f = &s.ego_agent_future[size_t(t) * 3];
+    out.push_back({f[0], f[1], f[2]});
+  }
+  return out;
+}
+
+std::vector<data::Pose> nearest_anchor(const data::Anchors& anchors, const std::vector<data::Pose>& plan) {
+  const int best = nearest_anchor_index(anchors, plan);
   std::vector<data::Pose> out;
   for (int t = 0; t < data::kFuture; ++t) {
     const float* a = &anchors.metres[(size_t(best) * data::kFuture + t) * 4];
@@ -115,15 +131,18 @@ std::vector<data::Pose> nearest_anchor(const data::Anchors& anchors, const std::
 
 std::string OpenLoopTable::markdown() const {
   std::ostringstream o;
-  o << "| planner | type | samples | ADE 2s | ADE 4s | ADE 8s | FDE 2s | FDE 4s | FDE 8s | miss | collision | off-lane |\n"
-    << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  o << "| planner | type | samples | ADE 2s | ADE 4s | ADE 8s | FDE 2s | FDE 4s | FDE 8s | miss | collision | off-lane | "
+       "anchor acc (first / last path) |\n"
+    << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   char buf[512];
   for (const auto& [planner, types] : rows)
     for (const auto& [type, raw] : types) {
       const OpenLoopMetrics m = raw.mean();
-      std::snprintf(buf, sizeof buf, "| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f |\n",
+      char acc[64] = "-";
+      if (m.anchor_count > 0) std::snprintf(acc, sizeof acc, "%.3f / %.3f", m.anchor_first, m.anchor_last);
+      std::snprintf(buf, sizeof buf, "| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %s |\n",
                     planner.c_str(), type.c_str(), m.count, m.ade2, m.ade4, m.ade8, m.fde2, m.fde4, m.fde8, m.miss,
-                    m.collision, m.off_lane);
+                    m.collision, m.off_lane, acc);
       o << buf;
     }
   return o.str();
@@ -137,6 +156,7 @@ json OpenLoopTable::to_json() const {
       j[planner][type] = {{"samples", m.count}, {"ade_2s", m.ade2}, {"ade_4s", m.ade4}, {"ade_8s", m.ade8},
                           {"fde_2s", m.fde2},   {"fde_4s", m.fde4}, {"fde_8s", m.fde8}, {"miss_rate", m.miss},
                           {"collision_rate", m.collision},          {"off_lane_rate", m.off_lane}};
+      if (m.anchor_count > 0) j[planner][type]["anchor_accuracy"] = {m.anchor_first, m.anchor_last};
     }
   return j;
 }

@@ -19,6 +19,10 @@ struct OpenLoopMetrics {
   double miss = 0;       // share with FDE at 8 s > 2 m
   double collision = 0;  // share whose plan overlaps a logged agent's future box
   double off_lane = 0;   // share with a plan point outside every lane polygon of the sample
+  // Anchor classification (TDDM rows only): share of samples whose kept anchor (first path; last
+  // path, the conditional one under asymmetric CFG) is the anchor nearest to the expert's future.
+  int anchor_count = 0;
+  double anchor_first = 0, anchor_last = 0;
   void add(const OpenLoopMetrics& o);
   OpenLoopMetrics mean() const;
 };
@@ -29,8 +33,11 @@ OpenLoopMetrics score_plan(const std::vector<data::Pose>& plan, const data::Scen
 
 // Constant velocity from the sample's current ego state.
 std::vector<data::Pose> constant_velocity_plan(const data::SceneSample& s);
-// The anchor (metres) nearest to a plan in L2 over (x, y).
+// The anchor (metres) nearest to a plan in L2 over (x, y), and its index.
 std::vector<data::Pose> nearest_anchor(const data::Anchors& anchors, const std::vector<data::Pose>& plan);
+int nearest_anchor_index(const data::Anchors& anchors, const std::vector<data::Pose>& plan);
+// The expert's logged future of a sample (80 rear-axle poses, ego frame).
+std::vector<data::Pose> expert_future(const data::SceneSample& s);
 
 struct OpenLoopTable {
   // planner -> type -> metrics ("all" for every sample)

@@ -15,6 +15,7 @@ add_library(tddm_sim STATIC
   baselines.cpp
   registry.cpp
   evaluate.cpp
+  bootstrap.cpp
   pdm_closed.cpp
   render_run.cpp
 )

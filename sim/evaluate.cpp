@@ -8,6 +8,7 @@
 #include <numeric>
 
 #include "data/scenario_types.h"
+#include "sim/bootstrap.h"
 #include "util/error.h"
 #include "util/progress.h"
 #include "util/threads.h"
@@ -102,6 +103,16 @@ std::vector<ScenarioResult> evaluate_planner(const std::vector<const data::Scena
   return results;
 }
 
+namespace {
+// Scenario scores on the 0-100 scale, in scenario order; only those of `type` when given.
+std::vector<double> scaled_scores(const std::vector<ScenarioResult>& results, const std::string* type) {
+  std::vector<double> v;
+  for (const auto& r : results)
+    if (!type || r.type == *type) v.push_back(100.0 * r.metrics.score);
+  return v;
+}
+}  // namespace
+
 Summary summarize(const std::vector<ScenarioResult>& results) {
   Summary s;
   s.count = int(results.size());
@@ -119,6 +130,7 @@ Summary summarize(const std::vector<ScenarioResult>& results) {
     }
     if (t.count == 0) continue;
     t.score = 100.0 * t.score / t.count;
+    t.score_ci95 = bootstrap_mean_ci(scaled_scores(results, &type));
     for (double& m : t.metric_mean) m /= t.count;
     s.types.push_back(t);
   }
@@ -126,6 +138,7 @@ Summary summarize(const std::vector<ScenarioResult>& results) {
     s.score += r.metrics.score;
     for (size_t i = 0; i < 8; ++i) s.metric_mean[i] += r.metrics[i];
   }
+  s.score_ci95 = bootstrap_mean_ci(scaled_scores(results, nullptr));
   if (s.count > 0) {
     s.score = 100.0 * s.score / s.count;
     for (double& m : s.metric_mean) m /= s.count;
@@ -149,10 +162,11 @@ nlohmann::json summary_to_json(const Summary& s, const std::string& planner, Sim
   j["mode"] = sim_mode_name(mode);
   j["scenarios"] = s.count;
   j["score"] = s.score;
+  j["score_ci95"] = {s.score_ci95[0], s.score_ci95[1]};
   for (size_t i = 0; i < 8; ++i) j["metrics"][kMetricNames[i]] = s.metric_mean[i];
   j["types"] = nlohmann::json::object();
   for (const auto& t : s.types) {
-    nlohmann::json tj = {{"count", t.count}, {"score", t.score}};
+    nlohmann::json tj = {{"count", t.count}, {"score", t.score}, {"score_ci95", {t.score_ci95[0], t.score_ci95[1]}}};
     for (size_t i = 0; i < 8; ++i) tj["metrics"][kMetricNames[i]] = t.metric_mean[i];
     j["types"][t.type] = tj;
   }
@@ -174,15 +188,17 @@ std::string summary_to_markdown(const Summary& s, const std::string& planner, Si
   std::string md = cat("# ", planner, ", ", mode == SimMode::NonReactive ? "non-reactive" : "reactive",
                        " (CLS-", mode == SimMode::NonReactive ? "NR" : "R", ")\n\n");
   if (!preamble.empty()) md += preamble + "\n\n";
-  md += cat("**Score: ", fixed(s.score, 2), "** over ", s.count, " scenarios.\n\n| metric | mean |\n| --- | --- |\n");
+  md += cat("**Score: ", fixed(s.score, 2), "** [", fixed(s.score_ci95[0], 2), ", ", fixed(s.score_ci95[1], 2),
+            "] (95 % bootstrap interval over scenarios) over ", s.count, " scenarios.\n\n| metric | mean |\n| --- | --- |\n");
   for (size_t i = 0; i < 8; ++i) md += cat("| ", kMetricNames[i], " | ", fixed(s.metric_mean[i], 3), " |\n");
-  md += "\n## Per scenario type\n\n| type | n | score |";
+  md += "\n## Per scenario type\n\n| type | n | score | 95 % interval |";
   for (const char* m : kShort) md += cat(" ", m, " |");
-  md += "\n| --- | --- | --- |";
+  md += "\n| --- | --- | --- | --- |";
   for (size_t i = 0; i < 8; ++i) md += " --- |";
   md += "\n";
   for (const auto& t : s.types) {
-    md += cat("| ", t.type, " | ", t.count, " | ", fixed(t.score, 1), " |");
+    md += cat("| ", t.type, " | ", t.count, " | ", fixed(t.score, 1), " | [", fixed(t.score_ci95[0], 1), ", ",
+              fixed(t.score_ci95[1], 1), "] |");
     for (size_t i = 0; i < 8; ++i) md += cat(" ", fixed(t.metric_mean[i], 2), " |");
     md += "\n";
   }

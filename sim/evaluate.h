@@ -44,12 +44,14 @@ struct TypeSummary {
   std::string type;
   int count = 0;
   double score = 0;                   // mean scenario score x 100
+  std::array<double, 2> score_ci95{};  // percentile bootstrap over this type's scenarios (sim/bootstrap.h)
   std::array<double, 8> metric_mean{};  // means of the metric values (0-1)
 };
 
 struct Summary {
   int count = 0;
   double score = 0;                     // final score: mean scenario score x 100
+  std::array<double, 2> score_ci95{};   // percentile bootstrap over scenarios, 2000 resamples, fixed seed
   std::array<double, 8> metric_mean{};  // 0-1
   std::vector<TypeSummary> types;       // in kScenarioTypes order, then any other type; only those present
 };

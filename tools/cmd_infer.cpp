@@ -11,6 +11,7 @@
 #include "infer/open_loop.h"
 #include "infer/plan_svg.h"
 #include "infer/planner.h"
+#include "infer/probe.h"
 #include "tools/cli.h"
 #include "util/files.h"
 #include "util/h5.h"
@@ -108,8 +109,10 @@ void run_evaluate(const EvalOptions& o) {
   if (o.max_samples > 0) n = std::min(n, o.max_samples);
   TDDM_CHECK(n > 0, o.scenes, ": no samples");
   const int jobs = o.jobs > 0 ? o.jobs : omp_get_max_threads();
-  // Per sample: metrics of TDDM, constant velocity, and the anchor nearest to constant velocity.
-  std::vector<std::array<infer::OpenLoopMetrics, 3>> per(static_cast<size_t>(n));
+  // Per sample: metrics of TDDM, constant velocity, the anchor nearest to constant velocity, and the
+  // anchor nearest to the expert (what the anchors alone can reach: their coverage of each type).
+  constexpr int kRows = 4;
+  std::vector<std::array<infer::OpenLoopMetrics, kRows>> per(static_cast<size_t>(n));
   std::vector<std::string> types(static_cast<size_t>(n));
   Progress bar(n, "evaluate");
   std::string error;
@@ -130,9 +133,17 @@ void run_evaluate(const EvalOptions& o) {
       for (int64_t i = chunk->first; i < std::min(n, chunk->first + chunk->count); ++i) {
         const data::SceneSample s = ds.sample_from(*chunk, i);
         const auto cv = infer::constant_velocity_plan(s);
-        per[i][0] = infer::score_plan(planner->plan_sample(s).plan, s);
+        const infer::PlanOutput& out = planner->plan_sample(s);
+        const auto expert = infer::expert_future(s);
+        const data::Anchors& anchors = planner->folder().anchors;
+        per[i][0] = infer::score_plan(out.plan, s);
+        const int label = infer::nearest_anchor_index(anchors, expert);
+        per[i][0].anchor_count = 1;
+        per[i][0].anchor_first = out.kept_anchor.front() == label;
+        per[i][0].anchor_last = out.kept_anchor.back() == label;
         per[i][1] = infer::score_plan(cv, s);
-        per[i][2] = infer::score_plan(infer::nearest_anchor(planner->folder().anchors, cv), s);
+        per[i][2] = infer::score_plan(infer::nearest_anchor(anchors, cv), s);
+        per[i][3] = infer::score_plan(infer::nearest_anchor(anchors, expert), s);
         types[i] = s.scenario_type;
         bar.advance();
       }
@@ -141,9 +152,9 @@ void run_evaluate(const EvalOptions& o) {
   bar.finish();
   TDDM_CHECK(error.empty(), error);
   infer::OpenLoopTable table;
-  const char* names[3] = {"tddm", "constant-velocity", "cv-nearest-anchor"};
+  const char* names[kRows] = {"tddm", "constant-velocity", "cv-nearest-anchor", "expert-nearest-anchor"};
   for (int64_t i = 0; i < n; ++i)
-    for (int k = 0; k < 3; ++k) {
+    for (int k = 0; k < kRows; ++k) {
       table.rows[names[k]]["all"].add(per[i][k]);
       table.rows[names[k]][types[i]].add(per[i][k]);
     }
@@ -157,6 +168,27 @@ void run_evaluate(const EvalOptions& o) {
     write_text_atomic((fs::path(o.out) / "open_loop.md").string(),
                       cat("# Open-loop evaluation\n\n`tddm evaluate --model ", o.model, " --scenes ", o.scenes, "`\n\n", md));
   }
+}
+
+struct ProbeOptions {
+  std::string model, scenes;
+  double shift = 2.0;
+  int64_t samples = 512;
+  std::vector<std::string> overrides;
+};
+
+// Evenly spaced samples of the file, so every scenario type is in the probe.
+void run_probe(const ProbeOptions& o) {
+  data::SceneDataset ds(o.scenes);
+  TDDM_CHECK(ds.size() > 0, o.scenes, ": no samples");
+  TDDM_CHECK(o.samples > 0, "probe: --samples must be positive");
+  const int64_t n = std::min(ds.size(), o.samples);
+  std::vector<data::SceneSample> samples;
+  for (int64_t i = 0; i < n; ++i) samples.push_back(ds.read(i * ds.size() / n));
+  infer::TddmPlanner planner(o.model, o.overrides);
+  const infer::ShiftProbe probe = infer::lateral_shift_probe(planner, samples, o.shift);
+  std::printf("lateral-shift probe of %s on %lld samples of %s\n%s", o.model.c_str(), (long long)n, o.scenes.c_str(),
+              probe.markdown().c_str());
 }
 
 }  // namespace
@@ -173,6 +205,14 @@ void add_infer_commands(CLI::App& app) {
   plan->callback([] { run_plan(p); });
 
   static EvalOptions e;
+  static ProbeOptions pr;
+  auto* probe = app.add_subcommand("probe", "lateral-shift probe: does the plan follow the scene when everything moves sideways");
+  probe->add_option("--model", pr.model, "model folder (tddm export)")->required();
+  probe->add_option("--scenes", pr.scenes, "scenes HDF5 file")->required();
+  probe->add_option("--shift", pr.shift, "metres to the left (default 2)");
+  probe->add_option("--samples", pr.samples, "evenly spaced samples (default 512)");
+  probe->add_option("overrides", pr.overrides, "infer.key=value sampler overrides");
+  probe->callback([] { run_probe(pr); });
   auto* ev = app.add_subcommand("evaluate", "open-loop evaluation (ADE/FDE, miss, collision, off-lane) vs constant velocity");
   ev->add_option("--model", e.model, "model folder")->required();
   ev->add_option("--scenes", e.scenes, "scene-tensor file")->required();

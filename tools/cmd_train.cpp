@@ -17,7 +17,7 @@ namespace fs = std::filesystem;
 namespace {
 
 struct TrainOptions {
-  std::string config, out, resume;
+  std::string config, out, resume, init;
   std::vector<std::string> overrides;
 };
 
@@ -49,6 +49,9 @@ train::RunData prepare_data(const train::TrainConfig& c) {
                                              : fs::path(c.data.cache) / fs::path(d.train[0]).stem();
   make_dirs(base.string());
   d.stats = c.data.stats;
+  // Fine-tuning keeps the normalization and anchors the weights were trained with, unless given.
+  if (!c.init.empty() && d.stats.empty()) d.stats = (fs::path(c.init) / "stats.json").string();
+  if (!c.init.empty() && c.data.anchors.empty()) d.anchors = (fs::path(c.init) / "anchors.h5").string();
   if (d.stats.empty()) {
     d.stats = (base / "stats.json").string();
     if (!file_exists(d.stats)) {
@@ -56,7 +59,7 @@ train::RunData prepare_data(const train::TrainConfig& c) {
       data::compute_stats(d.train).save(d.stats);
     }
   }
-  d.anchors = c.data.anchors;
+  if (d.anchors.empty()) d.anchors = c.data.anchors;
   if (d.anchors.empty()) {
     d.anchors = (base / cat("anchors-k", c.model.decoder.anchors, "-seed", c.data.anchor_seed, ".h5")).string();
     if (!file_exists(d.anchors)) {
@@ -88,6 +91,7 @@ void run_train(const TrainOptions& o) {
   train::RunData files;
   std::string out;
   const bool resume = !o.resume.empty();
+  TDDM_CHECK(!(resume && !o.init.empty()), "train: --init starts a new run from a model folder, --resume continues a run: give one");
   if (resume) {
     out = o.resume;
     json saved = load_json_file((fs::path(out) / "config.json").string());
@@ -101,7 +105,9 @@ void run_train(const TrainOptions& o) {
     files.anchors = resolved["anchors"].get<std::string>();
   } else {
     TDDM_CHECK(!o.config.empty(), "train: give --config FILE (or --resume DIR)");
-    cfg = train::load_train_config(o.config, o.overrides);
+    std::vector<std::string> overrides = o.overrides;
+    if (!o.init.empty()) overrides.push_back("init=" + json(o.init).dump());
+    cfg = train::load_train_config(o.config, overrides);
     out = o.out.empty() ? cfg.out : o.out;
     TDDM_CHECK(!out.empty(), o.config, ": no run folder: set 'out' or pass --out");
     files = prepare_data(cfg);
@@ -118,6 +124,7 @@ void add_train_commands(CLI::App& app) {
   cmd->add_option("--config", o.config, "training config JSON");
   cmd->add_option("--out", o.out, "run folder (default: the config's 'out')");
   cmd->add_option("--resume", o.resume, "continue the run in this folder from its checkpoint");
+  cmd->add_option("--init", o.init, "start from this model folder's weights (fine-tuning; fresh optimizer)");
   cmd->add_option("overrides", o.overrides, "key.sub=value overrides");
   cmd->callback([] { run_train(o); });
 }

@@ -8,5 +8,6 @@ add_library(tddm_train STATIC
   trainer.cpp
   plot.cpp
   export.cpp
+  init.cpp
 )
 target_link_libraries(tddm_train PUBLIC tddm_nn tddm_data tddm_autograd tddm_util)

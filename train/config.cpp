@@ -44,8 +44,9 @@ json train_defaults() {
       {"time_limit_s", 0.0},
       {"seed", 3407},
       {"threads", 0},
-      {"log", {{"every", 50}, {"val_every", 500}, {"checkpoint_every", 1000}, {"progress", true}}},
+      {"log", {{"every", 50}, {"val_every", 500}, {"checkpoint_every", 1000}, {"keep_every", 0}, {"progress", true}}},
       {"out", ""},
+      {"init", ""},
       {"nan_policy", "stop"},
   };
 }
@@ -98,6 +99,7 @@ void validate(const TrainConfig& c, const std::string& src) {
              ": keys 'diffusion.t_min' < 'diffusion.t_max' <= 1 required");
   TDDM_CHECK(c.nan_policy == "stop" || c.nan_policy == "skip", src, ": key 'nan_policy' must be \"stop\" or \"skip\"");
   TDDM_CHECK(c.log_every > 0 && c.val_every > 0 && c.checkpoint_every > 0, src, ": log intervals must be positive");
+  TDDM_CHECK(c.keep_every >= 0, src, ": key 'log.keep_every' must be >= 0 (0 = keep no step checkpoints)");
   const bool generated = c.data.train.empty();
   TDDM_CHECK(!generated || c.data.generate_scenarios > 0, src,
              ": set 'data.train' (scene files) or 'data.generate.scenarios' (> 0) to generate them");
@@ -185,8 +187,10 @@ TrainConfig train_config_from_json(const json& user, const std::string& src) {
   c.log_every = at<int>(j, "log.every", src);
   c.val_every = at<int>(j, "log.val_every", src);
   c.checkpoint_every = at<int>(j, "log.checkpoint_every", src);
+  c.keep_every = at<int>(j, "log.keep_every", src);
   c.progress = at<bool>(j, "log.progress", src);
   c.out = at<std::string>(j, "out", src);
+  c.init = at<std::string>(j, "init", src);
   c.nan_policy = at<std::string>(j, "nan_policy", src);
   validate(c, src);
 

@@ -74,8 +74,10 @@ struct TrainConfig {
   uint64_t seed = 3407;
   int threads = 0;         // 0 = all cores
   int log_every = 50, val_every = 500, checkpoint_every = 1000;
+  int keep_every = 0;  // also keep checkpoints/step-N.h5 every N steps (scaling studies); 0 = off
   std::string out;         // run folder
   std::string nan_policy = "stop";  // "stop" or "skip"
+  std::string init;                 // a model folder whose weights start the run (fine-tuning); "" = fresh
   bool progress = true;
 
   json resolved;  // the full resolved config (model inlined), saved as config.json

@@ -7,13 +7,14 @@
 #include "nn/safetensors.h"
 #include "train/checkpoint.h"
 #include "train/config.h"
+#include "util/error.h"
 #include "util/files.h"
 
 namespace tddm::train {
 
 namespace fs = std::filesystem;
 
-int64_t export_model_folder(const std::string& run_dir, const std::string& out_dir) {
+int64_t export_model_folder(const std::string& run_dir, const std::string& out_dir, int64_t step) {
   const std::string cfg_path = (fs::path(run_dir) / "config.json").string();
   json run = load_json_file(cfg_path);
   if (run.contains("data")) run["data"].erase("resolved");
@@ -22,14 +23,18 @@ int64_t export_model_folder(const std::string& run_dir, const std::string& out_d
   std::vector<float> ema;
   AdamW adam(size_t(model.params().store().numel()));
   TrainState state;
-  load_checkpoint((fs::path(run_dir) / "checkpoint.h5").string(), model, ema, adam, state);
+  const fs::path ck = step > 0 ? fs::path(run_dir) / "checkpoints" / cat("step-", step, ".h5") : fs::path(run_dir) / "checkpoint.h5";
+  TDDM_CHECK(fs::exists(ck), ck.string(), ": no such checkpoint", step > 0 ? " (kept checkpoints need log.keep_every)" : "");
+  load_checkpoint(ck.string(), model, ema, adam, state);
   // The sampler's settings that the run fixes; the sampler supplies defaults for the rest.
   const json inference = {{"steps", cfg.inference.steps},
                           {"cfg_scale", cfg.inference.cfg_scale},
                           {"t_max", cfg.inference.t_max},
                           {"t_min", cfg.objective.t_min},
                           {"asymmetric_cfg", cfg.switches.asymmetric_cfg}};
-  const json config = {{"model", cfg.model.to_json()},
+  const json config = {{"format", "tddm.model_folder"},
+                       {"format_version", 1},
+                       {"model", cfg.model.to_json()},
                        {"inference", inference},
                        {"switches", run["switches"]},
                        {"diffusion", run["diffusion"]},

@@ -11,6 +11,7 @@
 #include "data/anchors.h"
 #include "nn/safetensors.h"
 #include "train/checkpoint.h"
+#include "train/init.h"
 #include "train/step.h"
 #include "util/error.h"
 #include "util/files.h"
@@ -83,6 +84,7 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
 
   model_ = std::make_unique<nn::TddmModel>(s.cfg.model);
   model_->initialize(s.cfg.seed);
+  if (!resume && !s.cfg.init.empty()) init_from_model_folder(s.cfg.init, s.cfg.model, *model_);
   ema_ = model_->params().store().values();
   s.adam = AdamW(ema_.size());
   s.step = std::make_unique<ShardedStep>(*model_, *s.objective, s.cfg.shards);
@@ -161,6 +163,14 @@ TrainResult Trainer::run(int64_t stop_after) {
     s.state.loader = s.loader->state();
     save_checkpoint(s.path("checkpoint.h5"), *model_, ema_, s.adam, s.state, cfg.resolved);
   };
+  // A copy of the checkpoint just written, under its step: what a samples-seen study evaluates.
+  auto keep_checkpoint = [&](int64_t step) {
+    make_dirs(s.path("checkpoints"));
+    const std::string kept = s.path(cat("checkpoints/step-", step, ".h5"));
+    const std::string tmp = kept + ".tmp";
+    std::filesystem::copy_file(s.path("checkpoint.h5"), tmp, std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::rename(tmp, kept);
+  };
   double train_seconds = 0;
   int64_t session_samples = 0;
   TrainResult result;
@@ -220,6 +230,10 @@ TrainResult Trainer::run(int64_t stop_after) {
       last_line_at_end = at_end;
     }
     if (s.state.step % cfg.checkpoint_every == 0 || at_end) checkpoint();
+    if (cfg.keep_every > 0 && s.state.step % cfg.keep_every == 0) {
+      if (s.state.step % cfg.checkpoint_every != 0 && !at_end) checkpoint();
+      keep_checkpoint(s.state.step);
+    }
   }
   bar.finish();
   std::signal(SIGINT, previous);

@@ -130,3 +130,77 @@ TEST(Export, FolderHoldsTheEmaWeightsBitExactly) {
   EXPECT_EQ(train::export_model_folder(run, folder), 10);
   EXPECT_FALSE(std::filesystem::exists(folder + ".tmp." + std::to_string(::getpid())));
 }
+
+TEST(Export, KeptCheckpointsExportByStep) {
+  json j = tiny_run(20);
+  j["log"]["keep_every"] = 10;
+  const train::TrainConfig cfg = train::train_config_from_json(j, "keep");
+  const std::string run = fresh_dir("keep_run"), folder = fresh_dir("keep_folder");
+  train::Trainer t(cfg, run_data({TrainData::get().scenes}), run, false);
+  t.run();
+  EXPECT_TRUE(std::filesystem::exists(run + "/checkpoints/step-10.h5"));
+  EXPECT_TRUE(std::filesystem::exists(run + "/checkpoints/step-20.h5"));
+  EXPECT_EQ(train::export_model_folder(run, folder, 10), 10);
+  const json cfg_json = load_json_file(folder + "/config.json");
+  EXPECT_EQ(cfg_json["format_version"], infer::kModelFolderVersion);
+  EXPECT_EQ(train::export_model_folder(run, folder), 20);
+  try {
+    train::export_model_folder(run, folder, 15);
+    FAIL() << "no error for a step that was not kept";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("step-15.h5"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Export, FolderOfANewerFormatIsRefusedNamingTheKey) {
+  const train::TrainConfig cfg = train::train_config_from_json(tiny_run(5), "version");
+  const std::string run = fresh_dir("version_run"), folder = fresh_dir("version_folder");
+  train::Trainer t(cfg, run_data({TrainData::get().scenes}), run, false);
+  t.run();
+  train::export_model_folder(run, folder);
+  json c = load_json_file(folder + "/config.json");
+  c["format_version"] = infer::kModelFolderVersion + 1;
+  write_text_atomic(folder + "/config.json", c.dump());
+  try {
+    infer::load_model_folder(folder);
+    FAIL() << "a folder of a newer format loaded";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("format_version"), std::string::npos) << e.what();
+  }
+}
+
+// Fine-tuning: the run's first weights are the folder's (the EMA weights it exported), the
+// optimizer starts fresh, and a model config that differs stops the run naming the key.
+TEST(FineTune, InitStartsFromTheFolderWeights) {
+  const train::TrainConfig base = train::train_config_from_json(tiny_run(10), "init_base");
+  const std::string run = fresh_dir("init_base_run"), folder = fresh_dir("init_folder");
+  train::Trainer t(base, run_data({TrainData::get().scenes}), run, false);
+  t.run();
+  train::export_model_folder(run, folder);
+  const std::vector<float> exported = infer::load_model_folder(folder).model->params().store().values();
+
+  json j = tiny_run(10);
+  j["init"] = folder;
+  const train::TrainConfig tuned = train::train_config_from_json(j, "init_tuned");
+  // The constructor sets the first weights; nothing has trained yet.
+  train::Trainer ft(tuned, run_data({TrainData::get().scenes}), fresh_dir("init_tuned_run"), false);
+  EXPECT_EQ(ft.model().params().store().values(), exported);
+  EXPECT_EQ(ft.ema(), exported);
+  json fresh = j;
+  fresh.erase("init");
+  train::Trainer other(train::train_config_from_json(fresh, "fresh"), run_data({TrainData::get().scenes}),
+                       fresh_dir("init_fresh_run"), false);
+  EXPECT_NE(other.model().params().store().values(), exported);
+
+  json wider = j;
+  wider["model"]["hidden"] = 24;
+  try {
+    train::Trainer bad(train::train_config_from_json(wider, "wider"), run_data({TrainData::get().scenes}),
+                       fresh_dir("init_bad_run"), false);
+    FAIL() << "a model of another width started from the folder";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("hidden"), std::string::npos) << what;
+    EXPECT_NE(what.find(folder), std::string::npos) << what;
+  }
+}

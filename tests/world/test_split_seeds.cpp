@@ -1,0 +1,85 @@
+// The dev split (where every choice is made) shares no seed with the benchmark splits, the demo's
+// split or any training set: a choice made on dev is never made on data it is later judged on.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "util/config.h"
+#include "world/generate.h"
+
+namespace fs = std::filesystem;
+using tddm::json;
+
+namespace {
+
+const fs::path kRoot = TDDM_SOURCE_DIR;
+
+json read_json(const fs::path& p) {
+  std::ifstream f(p);
+  return json::parse(f);
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// Every split spec other than dev: name -> seed.
+std::map<std::string, uint64_t> other_split_seeds() {
+  std::map<std::string, uint64_t> out;
+  for (const fs::path dir : {kRoot / "experiments/splits", kRoot / "configs/demo/splits"})
+    for (const auto& e : fs::directory_iterator(dir))
+      if (e.path().extension() == ".json" && e.path().stem() != "dev") out[e.path().string()] = read_json(e.path())["seed"];
+  return out;
+}
+
+// The world seeds of every training config and of tools/demo.sh (generate --seed N).
+std::set<uint64_t> training_world_seeds() {
+  std::set<uint64_t> seeds;
+  for (const fs::path dir : {kRoot / "configs/train", kRoot / "configs/demo"})
+    for (const auto& e : fs::directory_iterator(dir)) {
+      if (e.path().extension() != ".json") continue;
+      const json c = read_json(e.path());
+      if (!c.contains("data") || !c["data"].contains("generate")) continue;
+      for (const char* k : {"seed", "val_seed"})
+        if (c["data"]["generate"].contains(k)) seeds.insert(c["data"]["generate"][k].get<uint64_t>());
+    }
+  const std::string demo = read_text(kRoot / "tools/demo.sh");
+  const std::regex seed_flag("generate [^\\n]*--seed ([0-9]+)");
+  for (std::sregex_iterator it(demo.begin(), demo.end(), seed_flag), end; it != end; ++it)
+    seeds.insert(std::stoull((*it)[1].str()));
+  return seeds;
+}
+
+}  // namespace
+
+TEST(SplitSeeds, DevIsDisjointFromEverySplitAndTrainingSet) {
+  const json dev = read_json(kRoot / "experiments/splits/dev.json");
+  const uint64_t seed = dev["seed"];
+  const auto splits = other_split_seeds();
+  ASSERT_GE(splits.size(), 4u);  // val14, test14-random, test14-hard, demo5
+  for (const auto& [path, other] : splits) EXPECT_NE(seed, other) << "dev shares its seed with " << path;
+  const auto worlds = training_world_seeds();
+  ASSERT_GE(worlds.size(), 4u);  // at least the small, world and demo configs' seeds
+  EXPECT_EQ(worlds.count(seed), 0u) << "dev's seed " << seed << " is a training world seed";
+  for (const auto& [path, other] : splits) EXPECT_EQ(worlds.count(other), 0u) << path << "'s seed is a training world seed";
+}
+
+TEST(SplitSeeds, DevScenarioSeedsMeetNoOtherSplits) {
+  // The per-scenario seeds the split generator derives (type slot x 100000 + attempt; 40 attempts
+  // per type cover every pool with room for rejections) do not meet those of any other split.
+  auto derived = [](uint64_t seed, std::set<uint64_t>& out) {
+    for (int64_t t = 0; t < 14; ++t)
+      for (int64_t k = 0; k < 40; ++k) out.insert(tddm::world::scenario_seed(seed, t * 100000 + k));
+  };
+  std::set<uint64_t> dev, others;
+  derived(read_json(kRoot / "experiments/splits/dev.json")["seed"], dev);
+  for (const auto& [path, seed] : other_split_seeds()) derived(seed, others);
+  for (uint64_t s : dev) EXPECT_EQ(others.count(s), 0u);
+}

@@ -1,0 +1,51 @@
+#include "train/init.h"
+
+#include <filesystem>
+
+#include "nn/safetensors.h"
+#include "util/error.h"
+#include "util/files.h"
+
+namespace tddm::train {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// The dotted path of the first key whose values differ ("" when equal).
+std::string first_difference(const json& a, const json& b, const std::string& path) {
+  if (a.is_object() && b.is_object()) {
+    for (auto it = a.begin(); it != a.end(); ++it) {
+      const std::string key = path.empty() ? it.key() : path + "." + it.key();
+      if (!b.contains(it.key())) return key;
+      const std::string d = first_difference(it.value(), b[it.key()], key);
+      if (!d.empty()) return d;
+    }
+    for (auto it = b.begin(); it != b.end(); ++it)
+      if (!a.contains(it.key())) return path.empty() ? it.key() : path + "." + it.key();
+    return "";
+  }
+  return a == b ? "" : (path.empty() ? "(root)" : path);
+}
+
+}  // namespace
+
+void init_from_model_folder(const std::string& dir, const nn::ModelConfig& config, nn::TddmModel& model) {
+  TDDM_CHECK(fs::is_directory(dir), dir, ": not a model folder (no such directory) for init");
+  const std::string cfg_path = (fs::path(dir) / "config.json").string();
+  const json folder = load_json_file(cfg_path);
+  TDDM_CHECK(folder.contains("model"), cfg_path, ": needs key 'model'");
+  const nn::ModelConfig theirs = nn::ModelConfig::from_json(folder["model"], cfg_path);
+  const json a = config.to_json(), b = theirs.to_json();
+  const std::string diff = first_difference(a, b, "");
+  if (!diff.empty()) {
+    std::string pointer = "/" + diff;
+    for (char& c : pointer) c = c == '.' ? '/' : c;
+    const json::json_pointer p(diff == "(root)" ? "" : pointer);
+    fail("init: model key '", diff, "' differs: the run has ", a.contains(p) ? a[p].dump() : "nothing", ", ", cfg_path,
+         " has ", b.contains(p) ? b[p].dump() : "nothing");
+  }
+  nn::load_safetensors((fs::path(dir) / "model.safetensors").string(), model.params().store());
+}
+
+}  // namespace tddm::train
