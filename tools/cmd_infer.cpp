@@ -2,6 +2,7 @@
 #include <omp.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -172,7 +173,7 @@ void run_evaluate(const EvalOptions& o) {
 
 struct ProbeOptions {
   std::string model, scenes;
-  double shift = 2.0;
+  double shift = 2.0, rotate_deg = 0.0;
   int64_t samples = 512;
   std::vector<std::string> overrides;
 };
@@ -186,7 +187,7 @@ void run_probe(const ProbeOptions& o) {
   std::vector<data::SceneSample> samples;
   for (int64_t i = 0; i < n; ++i) samples.push_back(ds.read(i * ds.size() / n));
   infer::TddmPlanner planner(o.model, o.overrides);
-  const infer::ShiftProbe probe = infer::lateral_shift_probe(planner, samples, o.shift);
+  const infer::ShiftProbe probe = infer::lateral_shift_probe(planner, samples, o.shift, o.rotate_deg * M_PI / 180.0);
   std::printf("lateral-shift probe of %s on %lld samples of %s\n%s", o.model.c_str(), (long long)n, o.scenes.c_str(),
               probe.markdown().c_str());
 }
@@ -210,6 +211,7 @@ void add_infer_commands(CLI::App& app) {
   probe->add_option("--model", pr.model, "model folder (tddm export)")->required();
   probe->add_option("--scenes", pr.scenes, "scenes HDF5 file")->required();
   probe->add_option("--shift", pr.shift, "metres to the left (default 2)");
+  probe->add_option("--rotate", pr.rotate_deg, "degrees counter-clockwise about the ego (default 0)");
   probe->add_option("--samples", pr.samples, "evenly spaced samples (default 512)");
   probe->add_option("overrides", pr.overrides, "infer.key=value sampler overrides");
   probe->callback([] { run_probe(pr); });

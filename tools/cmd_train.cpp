@@ -18,6 +18,7 @@ namespace {
 
 struct TrainOptions {
   std::string config, out, resume, init;
+  int64_t stop_after = 0;
   std::vector<std::string> overrides;
 };
 
@@ -113,7 +114,7 @@ void run_train(const TrainOptions& o) {
     files = prepare_data(cfg);
   }
   train::Trainer trainer(cfg, files, out, resume);
-  print_result(trainer.run(), out);
+  print_result(trainer.run(o.stop_after), out);
 }
 
 }  // namespace
@@ -124,6 +125,8 @@ void add_train_commands(CLI::App& app) {
   cmd->add_option("--config", o.config, "training config JSON");
   cmd->add_option("--out", o.out, "run folder (default: the config's 'out')");
   cmd->add_option("--resume", o.resume, "continue the run in this folder from its checkpoint");
+  cmd->add_option("--stop-after", o.stop_after,
+                  "end this session after N steps with a checkpoint (the schedule stays the configured one; --resume continues)");
   cmd->add_option("--init", o.init, "start from this model folder's weights (fine-tuning; fresh optimizer)");
   cmd->add_option("overrides", o.overrides, "key.sub=value overrides");
   cmd->callback([] { run_train(o); });

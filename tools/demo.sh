@@ -48,6 +48,14 @@ for planner in tddm log-replay constant-velocity idm pdm-closed; do
       --out "$D/sim/${planner}_${mode}" --jobs 2 --renders 3 > /dev/null
   done
 done
+# The shipped model (models/tddm-world, trained for longer than a demo can): what a trained TDDM does.
+if [ -f models/tddm-world/config.json ]; then
+  stamp "closed-loop evaluation of the shipped model models/tddm-world on $D/split"
+  for mode in nr r; do
+    $T simulate --planner tddm --model models/tddm-world --scenarios "$D/split/scenarios.h5" --mode "$mode" \
+      --out "$D/sim/tddm-world_${mode}" --jobs 2 --renders 3 > /dev/null
+  done
+fi
 
 stamp "report"
 .venv/bin/python tools/demo_report.py "$D"

@@ -14,7 +14,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-PLANNERS = ["log-replay", "constant-velocity", "idm", "pdm-closed", "tddm"]
+# "tddm" is the model the demo trains; "tddm-world" the shipped, longer-trained models/tddm-world.
+PLANNERS = ["log-replay", "constant-velocity", "idm", "pdm-closed", "tddm", "tddm-world"]
 
 
 def scores(d):

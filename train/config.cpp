@@ -1,5 +1,6 @@
 #include "train/config.h"
 
+#include <cmath>
 #include <filesystem>
 
 #include "util/error.h"
@@ -21,6 +22,9 @@ json train_defaults() {
         {"workers", 2},
         {"shuffle_window", 16},
         {"augment", true},
+        {"augment_probability", 0.5},
+        {"augment_min_speed", 2.0},
+        {"augment_half_width", {0.0, 0.75, 0.35, 1.0, 0.5, 0.2, 0.1}},
         {"scenario_types", json::array()},
         {"val_samples", 512}}},
       {"optimizer",
@@ -155,6 +159,16 @@ TrainConfig train_config_from_json(const json& user, const std::string& src) {
   c.data.workers = at<int>(j, "data.workers", src);
   c.data.shuffle_window = at<int>(j, "data.shuffle_window", src);
   c.data.augment = at<bool>(j, "data.augment", src);
+  c.data.augment_options.probability = at<double>(j, "data.augment_probability", src);
+  c.data.augment_options.min_speed = at<double>(j, "data.augment_min_speed", src);
+  const auto widths = at<std::vector<double>>(j, "data.augment_half_width", src);
+  TDDM_CHECK(widths.size() == 7, src, ": key 'data.augment_half_width' must hold 7 numbers (x, y, yaw, vx, vy, ax, ay)");
+  for (size_t i = 0; i < 7; ++i) {
+    TDDM_CHECK(std::isfinite(widths[i]) && widths[i] >= 0, src, ": key 'data.augment_half_width' must hold non-negative numbers");
+    c.data.augment_options.half_width[i] = widths[i];
+  }
+  TDDM_CHECK(c.data.augment_options.probability >= 0 && c.data.augment_options.probability <= 1, src,
+             ": key 'data.augment_probability' must be in [0, 1]");
   c.data.scenario_types = at<std::vector<std::string>>(j, "data.scenario_types", src);
   c.data.val_samples = at<int>(j, "data.val_samples", src);
 

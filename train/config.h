@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "data/augment.h"
 #include "nn/config.h"
 
 namespace tddm::train {
@@ -32,6 +33,7 @@ struct DataConfig {
   int workers = 2;
   int shuffle_window = 16;
   bool augment = true;
+  data::AugmentOptions augment_options;  // data.augment_probability, _min_speed, _half_width (enabled: augment)
   std::vector<std::string> scenario_types;
   int val_samples = 512;  // validation subset (evenly spaced over the val files)
 };

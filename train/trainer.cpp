@@ -96,6 +96,7 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
   lo.workers = s.cfg.data.workers;
   lo.shuffle_window = s.cfg.data.shuffle_window;
   lo.scenario_types = s.cfg.data.scenario_types;
+  lo.augment = s.cfg.data.augment_options;
   lo.augment.enabled = s.cfg.data.augment;
   lo.augment_seed = s.cfg.seed + 1;
   lo.stats = s.stats;

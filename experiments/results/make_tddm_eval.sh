@@ -1,21 +1,26 @@
 #!/usr/bin/env bash
-# Evaluates a trained TDDM model folder and writes experiments/results/tddm_small.md:
-#   closed loop on val14 (NR and R) next to the baselines of make_baselines.sh,
-#   open loop on the training config's validation scenes and on the recorded scenes of
-#   ../shared/realdata (converted; skipped where that folder is absent),
-#   planning latency of the model and of the paper config (random weights), with the PyTorch reference.
+# Evaluates a TDDM model folder and writes one markdown file of its figures (what a model card cites):
+#   closed loop on each split, NR and R, with 95 % bootstrap intervals, next to constant velocity, IDM
+#   and PDM-Closed on the same scenarios; per scenario type; open loop on synthetic validation scenes
+#   and on the recorded scenes of ../shared/realdata (converted; skipped where that folder is absent).
 #
-#   experiments/results/make_tddm_eval.sh [MODEL_DIR] [VAL_SCENES] [WORK_DIR] [JOBS]
+#   experiments/results/make_tddm_eval.sh MODEL_DIR SPLITS OUT_MD [WORK_DIR] [JOBS]
 #
-# Defaults: runs/small/model, cache/small/world-101-140/scenes.h5 (the small config's validation
-# set), runs/tddm_eval, 2. The val14 split and the baseline runs are read from runs/baselines (made by
-# make_baselines.sh); the split is built there if missing.
+# SPLITS: comma-separated split names of experiments/splits (val14,test14-random,test14-hard). Splits and
+# baseline runs live in runs/baselines (built when missing; every run is deterministic, so reusing
+# them reproduces the same numbers). VAL_SCENES (environment) picks the open-loop validation scenes
+# (default: the world recipe's validation set). Example:
+#   experiments/results/make_tddm_eval.sh models/tddm-world val14,test14-random,test14-hard \
+#       experiments/results/tddm_world.md
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-MODEL=${1:-runs/small/model}
-VAL=${2:-cache/small/world-101-140/scenes.h5}
-WORK=${3:-runs/tddm_eval}
-JOBS=${4:-2}
+[ $# -ge 3 ] || { echo "usage: make_tddm_eval.sh MODEL_DIR SPLITS OUT_MD [WORK_DIR] [JOBS]" >&2; exit 2; }
+MODEL=$1
+SPLITS=$2
+OUT=$3
+WORK=${4:-runs/tddm_eval/$(basename "$MODEL")}
+JOBS=${5:-2}
+VAL=${VAL_SCENES:-cache/world/world-201-140/scenes.h5}
 BASE=runs/baselines
 TDDM=build/tddm
 PY=${TDDM_PYTHON:-.venv/bin/python}
@@ -23,23 +28,30 @@ PY=${TDDM_PYTHON:-.venv/bin/python}
 [ -f "$MODEL/config.json" ] || { echo "make_tddm_eval: no model folder $MODEL (tddm export)" >&2; exit 1; }
 mkdir -p "$WORK"
 
-if [ ! -f "$BASE/splits/val14/scenarios.h5" ]; then
-  "$TDDM" split --name val14 --out "$BASE/splits/val14" --jobs "$JOBS"
-fi
-for mode in nr r; do
-  "$TDDM" simulate --planner tddm --model "$MODEL" --scenarios "$BASE/splits/val14/scenarios.h5" --mode "$mode" \
-    --out "$WORK/val14/tddm-$mode" --jobs "$JOBS"
+for split in ${SPLITS//,/ }; do
+  [ -f "$BASE/splits/$split/scenarios.h5" ] || "$TDDM" split --name "$split" --out "$BASE/splits/$split" --jobs "$JOBS"
+  for mode in nr r; do
+    for p in constant-velocity idm pdm-closed; do
+      [ -f "$BASE/$split/$p-$mode/summary.json" ] && grep -q score_ci95 "$BASE/$split/$p-$mode/summary.json" ||
+        "$TDDM" simulate --planner "$p" --scenarios "$BASE/splits/$split/scenarios.h5" --mode "$mode" \
+          --out "$BASE/$split/$p-$mode" --jobs "$JOBS" > /dev/null
+    done
+    "$TDDM" simulate --planner tddm --model "$MODEL" --scenarios "$BASE/splits/$split/scenarios.h5" --mode "$mode" \
+      --out "$WORK/$split/tddm-$mode" --jobs "$JOBS" --renders 4 > /dev/null
+    echo "make_tddm_eval: $split $mode done"
+  done
 done
 
-"$TDDM" evaluate --model "$MODEL" --scenes "$VAL" --out "$WORK/open_loop_val"
+if [ -f "$VAL" ]; then
+  "$TDDM" evaluate --model "$MODEL" --scenes "$VAL" --out "$WORK/open_loop_val" > /dev/null
+fi
 REAL=../shared/realdata/scenarionet
 if [ -d "$REAL" ]; then
-  [ -f "$WORK/realdata/scenes.h5" ] || "$PY" tools/convert_scenarionet.py --in "$REAL" --out "$WORK/realdata"
-  "$TDDM" evaluate --model "$MODEL" --scenes "$WORK/realdata/scenes.h5" --out "$WORK/open_loop_real"
+  [ -f "$WORK/../realdata/scenes.h5" ] || "$PY" tools/convert_scenarionet.py --in "$REAL" --out "$WORK/../realdata"
+  "$TDDM" evaluate --model "$MODEL" --scenes "$WORK/../realdata/scenes.h5" --out "$WORK/open_loop_real" > /dev/null
 fi
 
-"$TDDM" bench plan --model "$MODEL" --torch --json > "$WORK/latency_small.jsonl"
-"$TDDM" bench plan --config configs/model/paper.json --torch --json > "$WORK/latency_paper.jsonl"
-
-"$PY" experiments/results/tddm_table.py "$WORK" "$BASE" "$MODEL" > experiments/results/tddm_small.md
-echo "wrote experiments/results/tddm_small.md"
+mkdir -p "$(dirname "$OUT")"
+"$PY" experiments/results/eval_table.py "$WORK" "$BASE" "$MODEL" "$SPLITS" > "$OUT.tmp"
+mv "$OUT.tmp" "$OUT"
+echo "wrote $OUT"
