@@ -101,6 +101,7 @@ struct EvalOptions {
   std::string model, scenes, out;
   int jobs = 0;
   int64_t max_samples = 0;
+  int64_t every = 1;
   std::vector<std::string> overrides;
 };
 
@@ -115,7 +116,7 @@ void run_evaluate(const EvalOptions& o) {
   constexpr int kRows = 4;
   std::vector<std::array<infer::OpenLoopMetrics, kRows>> per(static_cast<size_t>(n));
   std::vector<std::string> types(static_cast<size_t>(n));
-  Progress bar(n, "evaluate");
+  Progress bar((n + o.every - 1) / o.every, "evaluate");
   std::string error;
 #pragma omp parallel num_threads(jobs)
   {
@@ -132,6 +133,7 @@ void run_evaluate(const EvalOptions& o) {
       if (!planner) continue;
       const auto chunk = ds.read_chunk(c);
       for (int64_t i = chunk->first; i < std::min(n, chunk->first + chunk->count); ++i) {
+        if (i % o.every != 0) continue;
         const data::SceneSample s = ds.sample_from(*chunk, i);
         const auto cv = infer::constant_velocity_plan(s);
         const infer::PlanOutput& out = planner->plan_sample(s);
@@ -154,17 +156,17 @@ void run_evaluate(const EvalOptions& o) {
   TDDM_CHECK(error.empty(), error);
   infer::OpenLoopTable table;
   const char* names[kRows] = {"tddm", "constant-velocity", "cv-nearest-anchor", "expert-nearest-anchor"};
-  for (int64_t i = 0; i < n; ++i)
+  for (int64_t i = 0; i < n; i += o.every)
     for (int k = 0; k < kRows; ++k) {
       table.rows[names[k]]["all"].add(per[i][k]);
       table.rows[names[k]][types[i]].add(per[i][k]);
     }
   const std::string md = table.markdown();
-  std::printf("open-loop evaluation of %s on %lld samples of %s\n%s", o.model.c_str(), (long long)n, o.scenes.c_str(), md.c_str());
+  std::printf("open-loop evaluation of %s on %lld samples of %s\n%s", o.model.c_str(), (long long)((n + o.every - 1) / o.every), o.scenes.c_str(), md.c_str());
   if (!o.out.empty()) {
     make_dirs(o.out);
     json j = table.to_json();
-    j["model"] = o.model, j["scenes"] = o.scenes, j["samples"] = n;
+    j["model"] = o.model, j["scenes"] = o.scenes, j["samples"] = (n + o.every - 1) / o.every, j["every"] = o.every;
     write_text_atomic((fs::path(o.out) / "open_loop.json").string(), j.dump(2) + "\n");
     write_text_atomic((fs::path(o.out) / "open_loop.md").string(),
                       cat("# Open-loop evaluation\n\n`tddm evaluate --model ", o.model, " --scenes ", o.scenes, "`\n\n", md));
@@ -221,6 +223,7 @@ void add_infer_commands(CLI::App& app) {
   ev->add_option("--out", e.out, "folder for open_loop.md / open_loop.json");
   ev->add_option("--jobs", e.jobs, "threads (default: all cores)");
   ev->add_option("--max-samples", e.max_samples, "evaluate the first N samples only");
+  ev->add_option("--every", e.every, "evaluate every K-th sample (spread over the file's scenarios)")->check(CLI::PositiveNumber);
   ev->add_option("overrides", e.overrides, "infer.key=value sampler overrides");
   ev->callback([] { run_evaluate(e); });
 }

@@ -9,7 +9,7 @@
 # SPLITS: comma-separated split names of experiments/splits (val14,test14-random,test14-hard). Splits and
 # baseline runs live in runs/baselines (built when missing; every run is deterministic, so reusing
 # them reproduces the same numbers). VAL_SCENES (environment) picks the open-loop validation scenes
-# (default: the world recipe's validation set). Example:
+# (default: the world recipe's validation set, every VAL_EVERY-th sample). Example:
 #   experiments/results/make_tddm_eval.sh models/tddm-world val14,test14-random,test14-hard \
 #       experiments/results/tddm_world.md
 set -euo pipefail
@@ -21,6 +21,7 @@ OUT=$3
 WORK=${4:-runs/tddm_eval/$(basename "$MODEL")}
 JOBS=${5:-2}
 VAL=${VAL_SCENES:-cache/world/world-201-140/scenes.h5}
+VAL_EVERY=${VAL_EVERY:-7}   # every 7th validation sample: 600 of 4200, spread over all 140 scenarios
 BASE=runs/baselines
 TDDM=build/tddm
 PY=${TDDM_PYTHON:-.venv/bin/python}
@@ -43,12 +44,12 @@ for split in ${SPLITS//,/ }; do
 done
 
 if [ -f "$VAL" ]; then
-  "$TDDM" evaluate --model "$MODEL" --scenes "$VAL" --out "$WORK/open_loop_val" > /dev/null
+  "$TDDM" evaluate --model "$MODEL" --scenes "$VAL" --every "$VAL_EVERY" --jobs "$JOBS" --out "$WORK/open_loop_val" > /dev/null
 fi
 REAL=../shared/realdata/scenarionet
 if [ -d "$REAL" ]; then
   [ -f "$WORK/../realdata/scenes.h5" ] || "$PY" tools/convert_scenarionet.py --in "$REAL" --out "$WORK/../realdata"
-  "$TDDM" evaluate --model "$MODEL" --scenes "$WORK/../realdata/scenes.h5" --out "$WORK/open_loop_real" > /dev/null
+  "$TDDM" evaluate --model "$MODEL" --scenes "$WORK/../realdata/scenes.h5" --jobs "$JOBS" --out "$WORK/open_loop_real" > /dev/null
 fi
 
 mkdir -p "$(dirname "$OUT")"

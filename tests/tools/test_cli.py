@@ -81,6 +81,28 @@ else:
     if not ok:
         failures.append("resume")
 
+# Kept checkpoints, fine-tuning from the exported folder, and its errors.
+if "resume" not in failures and "SIGINT" not in failures:
+    model_dir = os.path.join(TMP, "model")
+    r = run("export", "--checkpoint", run_dir, "--out", model_dir)
+    ok = r.returncode == 0 and json.load(open(os.path.join(model_dir, "config.json")))["format_version"] == 1
+    print("%s export writes a versioned model folder" % ("ok  " if ok else "FAIL"))
+    if not ok:
+        failures.append("export")
+    expect_error(["export", "--checkpoint", run_dir, "--out", os.path.join(TMP, "m2"), "--step", "7"], "step-7.h5",
+                 "export of a step that was not kept")
+    tuned = os.path.join(TMP, "tuned")
+    r = run("train", "--config", "configs/train/tiny.json", "--init", model_dir, "--out", tuned, 'data.train=["%s"]' % scenes,
+            "data.generate.val_scenarios=0", "data.val_samples=16", "steps=5", "log.progress=false")
+    ok = r.returncode == 0 and "after 5 steps" in r.stdout
+    print("%s train --init from the exported folder: %r" % ("ok  " if ok else "FAIL", (r.stdout + r.stderr).strip()[-200:]))
+    if not ok:
+        failures.append("init")
+    expect_error(["train", "--config", "configs/train/tiny.json", "--init", model_dir, "--out", os.path.join(TMP, "tuned2"),
+                  'data.train=["%s"]' % scenes, "data.generate.val_scenarios=0", "model.hidden=24", "steps=5"],
+                 "hidden", "--init with another model width")
+    expect_error(["train", "--resume", run_dir, "--init", model_dir], "--init", "--init together with --resume")
+
 r = run("info", "--config", "configs/train/small.json", "model.hidden=64", "--json")
 ok = r.returncode == 0 and json.loads(r.stdout)["parameters"]["total"] > 0
 print("%s info on a training config with overrides" % ("ok  " if ok else "FAIL"))

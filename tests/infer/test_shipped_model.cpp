@@ -1,0 +1,82 @@
+// The model folders committed under models/ load and plan: each one's check.json names a generated
+// scene (scenario seed, type, frame) and the plan the folder gave for it when it was committed, so a
+// change that breaks loading or moves the plan (a new op, a refactor of the sampler, a changed
+// feature builder) fails here instead of silently changing the shipped model's scores.
+// To record check.json for a new folder: TDDM_RECORD_CHECK=1 test_shipped_model.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "data/features.h"
+#include "data/scenario_types.h"
+#include "infer/planner.h"
+#include "util/files.h"
+#include "world/generate.h"
+
+namespace fs = std::filesystem;
+using namespace tddm;
+
+namespace {
+
+const fs::path kModels = fs::path(TDDM_SOURCE_DIR) / "models";
+
+struct Check {
+  uint64_t seed = 0;
+  std::string type;
+  int64_t frame = 0;
+};
+
+data::SceneSample scene_of(const Check& c) {
+  const int type = data::scenario_type_index(c.type);
+  EXPECT_GE(type, 0) << c.type;
+  const world::GeneratedScenario g = world::generate_scenario(c.seed, type, "check");
+  EXPECT_TRUE(g.ok);
+  return data::scene_from_log(g.scenario, c.frame);
+}
+
+json plan_json(const std::vector<data::Pose>& plan) {
+  json j = json::array();
+  for (int t : {9, 19, 39, 79}) j.push_back({{"t", 0.1 * (t + 1)}, {"x", plan[t].x}, {"y", plan[t].y}, {"heading", plan[t].heading}});
+  return j;
+}
+
+}  // namespace
+
+TEST(ShippedModels, EveryFolderLoadsAndPlansItsCheckSceneAsCommitted) {
+  if (!fs::is_directory(kModels)) GTEST_SKIP() << "no models/ folder";
+  int checked = 0;
+  for (const auto& e : fs::directory_iterator(kModels)) {
+    if (!fs::is_directory(e.path())) continue;
+    const std::string dir = e.path().string();
+    const fs::path check_path = e.path() / "check.json";
+    const bool record = std::getenv("TDDM_RECORD_CHECK") != nullptr;
+    ASSERT_TRUE(record || fs::exists(check_path)) << check_path << " missing (record it with TDDM_RECORD_CHECK=1)";
+    json check = record && !fs::exists(check_path)
+                     ? json{{"scenario_seed", 13013}, {"type", "starting_right_turn"}, {"frame", 40}}
+                     : load_json_file(check_path.string());
+    const Check c{check["scenario_seed"].get<uint64_t>(), check["type"].get<std::string>(), check["frame"].get<int64_t>()};
+    infer::TddmPlanner planner(dir);
+    const infer::PlanOutput out = planner.plan_sample(scene_of(c));
+    ASSERT_EQ(out.plan.size(), 80u);
+    for (const auto& p : out.plan) ASSERT_TRUE(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.heading));
+    if (record) {
+      check["plan"] = plan_json(out.plan);
+      write_text_atomic(check_path.string(), check.dump(2) + "\n");
+      continue;
+    }
+    const json got = plan_json(out.plan);
+    for (size_t k = 0; k < got.size(); ++k) {
+      const json& want = check["plan"][k];
+      // Centimetres: other compilers and vector widths round differently, but a changed model,
+      // sampler or feature builder moves the plan by far more.
+      EXPECT_NEAR(got[k]["x"].get<double>(), want["x"].get<double>(), 0.02) << dir << " at t = " << want["t"];
+      EXPECT_NEAR(got[k]["y"].get<double>(), want["y"].get<double>(), 0.02) << dir << " at t = " << want["t"];
+      EXPECT_NEAR(got[k]["heading"].get<double>(), want["heading"].get<double>(), 2e-3) << dir << " at t = " << want["t"];
+    }
+    ++checked;
+  }
+  if (checked == 0 && std::getenv("TDDM_RECORD_CHECK") == nullptr) GTEST_SKIP() << "no model folders under models/";
+}
