@@ -2,7 +2,8 @@
 """The scaling study's table and plot from the kept-checkpoint evaluations of
 experiments/scaling/eval_checkpoint.sh.
 
-usage: scaling_table.py OUT_DIR NAME=RUN_DIR [NAME=RUN_DIR ...]
+usage: scaling_table.py OUT_DIR NAME=RUN_DIR[+SAMPLES] [NAME=RUN_DIR[+SAMPLES] ...]
+(+SAMPLES: samples the run's starting weights had already seen, for a fine-tuning run started with --init)
 Reads RUN_DIR/eval-STEP/{dev-nr/summary.json, open_loop/open_loop.json, probe.md} and
 RUN_DIR/metrics.jsonl (samples and wall time at each step); writes OUT_DIR/scaling.svg and prints
 markdown rows: run, step, samples, wall minutes, dev NR score [95 % interval], turning types' mean
@@ -26,12 +27,15 @@ def load(path):
 
 
 def wall_at(metrics, step):
-    """Samples and training minutes at a step, from metrics.jsonl (samples / samples_per_s is the
-    training time of the session; a resumed run restarts that average, so it is an estimate)."""
-    for line in metrics:
-        if line["step"] == step:
-            return line["samples"], line["samples"] / max(1e-9, line["samples_per_s"]) / 60.0
-    return None, None
+    """Samples and training minutes at a step, from the last metrics.jsonl line at or before it
+    (samples / samples_per_s is the session's training time; a resumed run restarts that average, so
+    it is an estimate)."""
+    before = [m for m in metrics if m["step"] <= step]
+    if not before:
+        return None, None
+    line = before[-1]
+    per_step = line["samples"] / line["step"]
+    return int(round(per_step * step)), per_step * step / max(1e-9, line["samples_per_s"]) / 60.0
 
 
 def probe_followed(path):
@@ -43,7 +47,7 @@ def probe_followed(path):
     return None
 
 
-def rows_of(name, run):
+def rows_of(name, run, offset=0, minutes_offset=0.0):
     metrics = []
     if os.path.exists(os.path.join(run, "metrics.jsonl")):
         metrics = [json.loads(x) for x in open(os.path.join(run, "metrics.jsonl")) if x.strip()]
@@ -59,6 +63,8 @@ def rows_of(name, run):
         ol = load(os.path.join(d, "open_loop", "open_loop.json")) or {}
         t = ol.get("tddm", {}).get("all", {})
         samples, minutes = wall_at(metrics, step)
+        if samples is not None:
+            samples, minutes = samples + offset, minutes + minutes_offset
         turn = sum(s["types"][k]["score"] for k in TURNS if k in s["types"]) / len(TURNS)
         out.append({"name": name, "step": step, "samples": samples, "minutes": minutes, "score": s["score"],
                     "ci": s["score_ci95"], "turn": turn, "ade8": t.get("ade_8s"), "fde8": t.get("fde_8s"),
@@ -78,7 +84,16 @@ def main():
     rows = []
     for arg in sys.argv[2:]:
         name, run = arg.split("=", 1)
-        rows += rows_of(name, run)
+        offset, minutes_offset = 0, 0.0
+        if "+" in run:
+            run, base = run.split("+", 1)
+            offset = int(base)
+            # the starting weights' training minutes, at the first run's rate
+            first = [r for r in rows if r["samples"] and r["name"] == rows[0]["name"]]
+            if first:
+                rate = first[-1]["samples"] / max(1e-9, first[-1]["minutes"])
+                minutes_offset = offset / rate
+        rows += rows_of(name, run, offset, minutes_offset)
     print("| run | step | samples seen | train min | dev NR [95 % interval] | turning types (mean) | ADE 8 s | FDE 8 s | off-lane | cond. anchor acc | 2 m shift followed |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:

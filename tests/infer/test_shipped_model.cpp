@@ -46,7 +46,8 @@ json plan_json(const std::vector<data::Pose>& plan) {
 }  // namespace
 
 TEST(ShippedModels, EveryFolderLoadsAndPlansItsCheckSceneAsCommitted) {
-  if (!fs::is_directory(kModels)) GTEST_SKIP() << "no models/ folder";
+  // The README and the demo point at models/tddm-world: it must be there.
+  ASSERT_TRUE(fs::exists(kModels / "tddm-world" / "config.json")) << "models/tddm-world is missing";
   int checked = 0;
   for (const auto& e : fs::directory_iterator(kModels)) {
     if (!fs::is_directory(e.path())) continue;
@@ -78,5 +79,5 @@ TEST(ShippedModels, EveryFolderLoadsAndPlansItsCheckSceneAsCommitted) {
     }
     ++checked;
   }
-  if (checked == 0 && std::getenv("TDDM_RECORD_CHECK") == nullptr) GTEST_SKIP() << "no model folders under models/";
+  if (std::getenv("TDDM_RECORD_CHECK") == nullptr) EXPECT_GE(checked, 1);
 }
