@@ -111,6 +111,9 @@ void run_train(const TrainOptions& o) {
     cfg = train::load_train_config(o.config, overrides);
     out = o.out.empty() ? cfg.out : o.out;
     TDDM_CHECK(!out.empty(), o.config, ": no run folder: set 'out' or pass --out");
+    // Before any data is generated: a missing starting folder is an error of the command line.
+    TDDM_CHECK(cfg.init.empty() || fs::is_directory(cfg.init), cfg.init, ": no such model folder to start from (key 'init' / "
+               "--init; write it with tddm export first)");
     files = prepare_data(cfg);
   }
   train::Trainer trainer(cfg, files, out, resume);

@@ -102,6 +102,9 @@ if "resume" not in failures and "SIGINT" not in failures:
                   'data.train=["%s"]' % scenes, "data.generate.val_scenarios=0", "model.hidden=24", "steps=5"],
                  "hidden", "--init with another model width")
     expect_error(["train", "--resume", run_dir, "--init", model_dir], "--init", "--init together with --resume")
+    expect_error(["train", "--config", "configs/train/tiny.json", "--init", "/nonexistent/model", "--out",
+                  os.path.join(TMP, "tuned3"), 'data.train=["%s"]' % scenes, "steps=5"], "/nonexistent/model",
+                 "--init from a folder that does not exist")
 
 r = run("info", "--config", "configs/train/small.json", "model.hidden=64", "--json")
 ok = r.returncode == 0 and json.loads(r.stdout)["parameters"]["total"] > 0
