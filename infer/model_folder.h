@@ -12,12 +12,11 @@
 #include "data/stats.h"
 #include "infer/sampler.h"
 #include "nn/model.h"
+#include "nn/safetensors.h"
 
 namespace tddm::infer {
 
-// config.json's "format_version"; raised whenever a change makes older folders plan differently or
-// fail to load (the committed models/ folders are loaded by a test, so such a change is seen).
-constexpr int kModelFolderVersion = 1;
+using nn::kModelFolderVersion;  // config.json's "format_version" (nn/safetensors.h)
 
 struct ModelFolder {
   std::string dir;

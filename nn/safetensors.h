@@ -11,6 +11,11 @@
 
 namespace tddm::nn {
 
+// The model folder's config.json "format_version" (written by train/export.h, checked by
+// infer/model_folder.h); raised whenever a change makes older folders plan differently or fail to
+// load (the committed models/ folders are loaded by a test, so such a change is seen).
+constexpr int kModelFolderVersion = 1;
+
 // Writes the store's parameters (or `values`, e.g. the EMA copy, laid out like the store) atomically.
 // metadata: string values only (safetensors' rule); the model config goes in as metadata["config"].
 void save_safetensors(const std::string& path, const ag::ParameterStore<float>& store, const json& metadata,

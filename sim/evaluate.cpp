@@ -103,16 +103,6 @@ std::vector<ScenarioResult> evaluate_planner(const std::vector<const data::Scena
   return results;
 }
 
-namespace {
-// Scenario scores on the 0-100 scale, in scenario order; only those of `type` when given.
-std::vector<double> scaled_scores(const std::vector<ScenarioResult>& results, const std::string* type) {
-  std::vector<double> v;
-  for (const auto& r : results)
-    if (!type || r.type == *type) v.push_back(100.0 * r.metrics.score);
-  return v;
-}
-}  // namespace
-
 Summary summarize(const std::vector<ScenarioResult>& results) {
   Summary s;
   s.count = int(results.size());
@@ -122,23 +112,27 @@ Summary summarize(const std::vector<ScenarioResult>& results) {
   for (const auto& type : order) {
     TypeSummary t;
     t.type = type;
+    std::vector<double> scores;  // 0-100, in scenario order: the bootstrap's input
     for (const auto& r : results) {
       if (r.type != type) continue;
       ++t.count;
       t.score += r.metrics.score;
+      scores.push_back(100.0 * r.metrics.score);
       for (size_t i = 0; i < 8; ++i) t.metric_mean[i] += r.metrics[i];
     }
     if (t.count == 0) continue;
     t.score = 100.0 * t.score / t.count;
-    t.score_ci95 = bootstrap_mean_ci(scaled_scores(results, &type));
+    t.score_ci95 = bootstrap_mean_ci(scores);
     for (double& m : t.metric_mean) m /= t.count;
     s.types.push_back(t);
   }
+  std::vector<double> scores;  // 0-100, in scenario order
   for (const auto& r : results) {
     s.score += r.metrics.score;
+    scores.push_back(100.0 * r.metrics.score);
     for (size_t i = 0; i < 8; ++i) s.metric_mean[i] += r.metrics[i];
   }
-  s.score_ci95 = bootstrap_mean_ci(scaled_scores(results, nullptr));
+  s.score_ci95 = bootstrap_mean_ci(scores);
   if (s.count > 0) {
     s.score = 100.0 * s.score / s.count;
     for (double& m : s.metric_mean) m /= s.count;

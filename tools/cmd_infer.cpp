@@ -116,7 +116,8 @@ void run_evaluate(const EvalOptions& o) {
   constexpr int kRows = 4;
   std::vector<std::array<infer::OpenLoopMetrics, kRows>> per(static_cast<size_t>(n));
   std::vector<std::string> types(static_cast<size_t>(n));
-  Progress bar((n + o.every - 1) / o.every, "evaluate");
+  const int64_t evaluated = (n + o.every - 1) / o.every;  // samples 0, every, 2 every, ... below n
+  Progress bar(evaluated, "evaluate");
   std::string error;
 #pragma omp parallel num_threads(jobs)
   {
@@ -162,11 +163,12 @@ void run_evaluate(const EvalOptions& o) {
       table.rows[names[k]][types[i]].add(per[i][k]);
     }
   const std::string md = table.markdown();
-  std::printf("open-loop evaluation of %s on %lld samples of %s\n%s", o.model.c_str(), (long long)((n + o.every - 1) / o.every), o.scenes.c_str(), md.c_str());
+  std::printf("open-loop evaluation of %s on %lld samples of %s\n%s", o.model.c_str(), (long long)evaluated, o.scenes.c_str(),
+              md.c_str());
   if (!o.out.empty()) {
     make_dirs(o.out);
     json j = table.to_json();
-    j["model"] = o.model, j["scenes"] = o.scenes, j["samples"] = (n + o.every - 1) / o.every, j["every"] = o.every;
+    j["model"] = o.model, j["scenes"] = o.scenes, j["samples"] = evaluated, j["every"] = o.every;
     write_text_atomic((fs::path(o.out) / "open_loop.json").string(), j.dump(2) + "\n");
     write_text_atomic((fs::path(o.out) / "open_loop.md").string(),
                       cat("# Open-loop evaluation\n\n`tddm evaluate --model ", o.model, " --scenes ", o.scenes, "`\n\n", md));

@@ -33,7 +33,7 @@ int64_t export_model_folder(const std::string& run_dir, const std::string& out_d
                           {"t_min", cfg.objective.t_min},
                           {"asymmetric_cfg", cfg.switches.asymmetric_cfg}};
   const json config = {{"format", "tddm.model_folder"},
-                       {"format_version", 1},
+                       {"format_version", nn::kModelFolderVersion},
                        {"model", cfg.model.to_json()},
                        {"inference", inference},
                        {"switches", run["switches"]},

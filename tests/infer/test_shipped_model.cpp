@@ -79,5 +79,7 @@ TEST(ShippedModels, EveryFolderLoadsAndPlansItsCheckSceneAsCommitted) {
     }
     ++checked;
   }
-  if (std::getenv("TDDM_RECORD_CHECK") == nullptr) EXPECT_GE(checked, 1);
+  if (std::getenv("TDDM_RECORD_CHECK") == nullptr) {
+    EXPECT_GE(checked, 1);
+  }
 }

@@ -3,12 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <fstream>
 #include <regex>
 #include <set>
-#include <sstream>
 
 #include "util/config.h"
+#include "util/files.h"
 #include "world/generate.h"
 
 namespace fs = std::filesystem;
@@ -18,22 +17,12 @@ namespace {
 
 const fs::path kRoot = TDDM_SOURCE_DIR;
 
-json read_json(const fs::path& p) {
-  std::ifstream f(p);
-  return json::parse(f);
-}
-
-std::string read_text(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+json read_json(const fs::path& p) { return tddm::load_json_file(p.string()); }
 
 // Every split spec other than dev: name -> seed.
 std::map<std::string, uint64_t> other_split_seeds() {
   std::map<std::string, uint64_t> out;
-  for (const fs::path dir : {kRoot / "experiments/splits", kRoot / "configs/demo/splits"})
+  for (const fs::path& dir : {kRoot / "experiments/splits", kRoot / "configs/demo/splits"})
     for (const auto& e : fs::directory_iterator(dir))
       if (e.path().extension() == ".json" && e.path().stem() != "dev") out[e.path().string()] = read_json(e.path())["seed"];
   return out;
@@ -42,7 +31,7 @@ std::map<std::string, uint64_t> other_split_seeds() {
 // The world seeds of every training config and of tools/demo.sh (generate --seed N).
 std::set<uint64_t> training_world_seeds() {
   std::set<uint64_t> seeds;
-  for (const fs::path dir : {kRoot / "configs/train", kRoot / "configs/demo"})
+  for (const fs::path& dir : {kRoot / "configs/train", kRoot / "configs/demo"})
     for (const auto& e : fs::directory_iterator(dir)) {
       if (e.path().extension() != ".json") continue;
       const json c = read_json(e.path());
@@ -50,7 +39,7 @@ std::set<uint64_t> training_world_seeds() {
       for (const char* k : {"seed", "val_seed"})
         if (c["data"]["generate"].contains(k)) seeds.insert(c["data"]["generate"][k].get<uint64_t>());
     }
-  const std::string demo = read_text(kRoot / "tools/demo.sh");
+  const std::string demo = tddm::read_text((kRoot / "tools/demo.sh").string());
   const std::regex seed_flag("generate [^\\n]*--seed ([0-9]+)");
   for (std::sregex_iterator it(demo.begin(), demo.end(), seed_flag), end; it != end; ++it)
     seeds.insert(std::stoull((*it)[1].str()));
