@@ -3,6 +3,7 @@ add_library(tddm_infer STATIC
   sampler.cpp
   model_folder.cpp
   planner.cpp
+  hybrid.cpp
   open_loop.cpp
   plan_svg.cpp
   probe.cpp

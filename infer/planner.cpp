@@ -1,5 +1,6 @@
 #include "infer/planner.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "data/batch.h"
@@ -35,12 +36,26 @@ PlanOutput TddmPlanner::plan_sample(const data::SceneSample& raw, const std::vec
   nn::Decoder::Cache cache = folder_.model->precompute(ctx, enc);  // once per planning call
   PlanOutput out;
   out.trace = sampler_->sample(ctx, enc, cache, noise_, forced_kept);
+  const int64_t W = int64_t(folder_.model_config.future) * 4;
+  const SamplerCall& first = out.trace.calls.front();
+  const int rows = out.trace.rows;
+  // One plan to show: the only row, or (keep != 1) row 0, the best-scored anchor on the last path.
   out.plan = to_poses(out.trace.final_traj.data());
   for (const auto& p : out.trace.path_traj) out.path_plans.push_back(to_poses(p.data()));
+  // Proposals: every row's fused plan with its anchor's probability (softmax of the first call's
+  // scores on the last path, the conditional one).
+  const int64_t M = int64_t(first.logits.size()) / out.trace.paths;
+  const float* lg = &first.logits[size_t((out.trace.paths - 1) * M)];
+  const double top = *std::max_element(lg, lg + M);
+  double sum = 0;
+  for (int64_t m = 0; m < M; ++m) sum += std::exp(double(lg[m]) - top);
+  for (int r = 0; r < rows; ++r) {
+    const int64_t anchor = rows == 1 ? out.trace.kept_anchor.back() : out.trace.row_anchor[size_t(r)];
+    out.proposals.push_back(r == 0 ? out.plan : to_poses(&out.trace.final_traj[size_t(r * W)]));
+    out.proposal_probability.push_back(std::exp(double(lg[anchor]) - top) / sum);
+  }
   out.kept_anchor = out.trace.kept_anchor;
-  const SamplerCall& first = out.trace.calls.front();
   out.first_scores = first.logits;
-  const int64_t W = int64_t(folder_.model_config.future) * 4;
   for (size_t r = 0; r < first.logits.size(); ++r) out.first_predictions.push_back(to_poses(&first.x0[r * W]));
   last_ = out;
   return out;

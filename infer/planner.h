@@ -15,6 +15,11 @@ namespace tddm::infer {
 
 struct PlanOutput {
   std::vector<data::Pose> plan;                       // 80 rear-axle poses, ego frame (t = 0.1 ... 8.0 s)
+  // Every kept row's fused plan (one with TDDM's pruning; infer.keep=K: the K best-scored anchors,
+  // best first), ego frame, and its anchor's probability (softmax of the first call's scores on the
+  // conditional path, or the only path); `plan` is the first of them.
+  std::vector<std::vector<data::Pose>> proposals;
+  std::vector<double> proposal_probability;
   std::vector<std::vector<data::Pose>> path_plans;    // per CFG path, ego frame
   std::vector<float> first_scores;                    // per path x M anchors: the first call's logits
   std::vector<std::vector<data::Pose>> first_predictions;  // per path x M anchors, ego frame

@@ -18,8 +18,9 @@ SamplerOptions SamplerOptions::from_json(const json& user, const std::string& wh
   o.steps = j["steps"], o.order = j["order"];
   o.t_max = j["t_max"], o.t_min = j["t_min"], o.t_far = j["t_far"], o.cfg_scale = j["cfg_scale"];
   o.asymmetric_cfg = j["asymmetric_cfg"], o.fuse_every_step = j["fuse_every_step"], o.shared_anchor = j["shared_anchor"];
-  o.far_term = j["far_term"], o.final = j["final"], o.seed = j["seed"];
+  o.far_term = j["far_term"], o.final = j["final"], o.seed = j["seed"], o.keep = j["keep"];
   TDDM_CHECK(o.steps >= 1, where, ": key 'steps' must be >= 1");
+  TDDM_CHECK(o.keep >= 0, where, ": key 'keep' must be >= 0 (0: every anchor)");
   TDDM_CHECK(o.order == 1 || o.order == 2, where, ": key 'order' must be 1 or 2");
   TDDM_CHECK(o.t_min > 0 && o.t_min < o.t_max && o.t_max <= 1.0, where, ": keys 't_min' < 't_max' <= 1 required");
   TDDM_CHECK(o.t_far > 0 && o.t_far <= o.t_max, where, ": key 't_far' must lie in (0, t_max]");
@@ -35,7 +36,8 @@ json SamplerOptions::to_json() const {
           {"t_far", t_far},           {"cfg_scale", cfg_scale},
           {"asymmetric_cfg", asymmetric_cfg}, {"fuse_every_step", fuse_every_step},
           {"shared_anchor", shared_anchor},   {"far_term", far_term},
-          {"final", final},                   {"seed", seed}};
+          {"final", final},                   {"seed", seed},
+          {"keep", keep}};
 }
 
 SamplerNoise SamplerNoise::draw(uint64_t seed, int paths, int64_t anchors, int64_t points) {
@@ -92,6 +94,7 @@ SampleTrace Sampler::sample(nn::Context& ctx, const nn::Encoded& enc, const nn::
   const std::vector<std::vector<float>> held = x;  // the held far-term values (kept rows gathered below)
   std::vector<std::vector<float>> held_kept(static_cast<size_t>(P)), prev(static_cast<size_t>(P)), last_x0(static_cast<size_t>(P));
   std::vector<std::vector<float>> last_dir(static_cast<size_t>(P));
+  std::vector<std::vector<int64_t>> row_anchor(static_cast<size_t>(P));  // per path: the anchor of each kept row
   SampleTrace trace;
   trace.paths = P;
   trace.kept_anchor.assign(size_t(P), 0);
@@ -130,16 +133,42 @@ SampleTrace Sampler::sample(nn::Context& ctx, const nn::Encoded& enc, const nn::
       call.kept.push_back(best);
       if (i == 0) trace.kept_anchor[path] = best;
     }
+    // The rows that go on: after the first call each path's top-scored anchor (keep = 1), or the
+    // `keep` anchors best scored on the last path (the conditional one), the same for both paths so
+    // that the fusion is per anchor (tddm-hybrid); later calls keep every row.
+    if (i == 0) {
+      for (int path = 0; path < P; ++path) row_anchor[path] = {int64_t(call.kept[path])};
+      if (opt_.keep != 1) {
+        const int64_t K = opt_.keep == 0 ? rows : std::min<int64_t>(opt_.keep, rows);
+        const float* lg = &call.logits[size_t((P - 1) * rows)];
+        std::vector<int64_t> order(static_cast<size_t>(rows));
+        for (int64_t r = 0; r < rows; ++r) order[size_t(r)] = r;
+        std::stable_sort(order.begin(), order.end(), [lg](int64_t a, int64_t b) { return lg[a] > lg[b]; });
+        order.resize(size_t(K));
+        for (int path = 0; path < P; ++path) row_anchor[path] = order;
+        trace.row_anchor.assign(order.begin(), order.end());
+      }
+    }
+    const int64_t kept_rows = i == 0 ? int64_t(row_anchor[0].size()) : rows;
     std::vector<std::vector<float>> x0(static_cast<size_t>(P));
     for (int path = 0; path < P; ++path) {
-      const int k = call.kept[path];
-      auto row = [&](const std::vector<float>& v, int64_t r) { return std::vector<float>(v.begin() + r * W, v.begin() + (r + 1) * W); };
-      x0[path] = row(call.x0, path * rows + k);
-      x[path] = row(x[path], k);
-      if (i == 0) held_kept[path] = row(held[path], k);
+      // Rows `first + list[j]` of v, in that order (every row after the first call).
+      auto gather = [&](const std::vector<float>& v, int64_t first) {
+        std::vector<float> out;
+        out.reserve(size_t(kept_rows * W));
+        for (int64_t j = 0; j < kept_rows; ++j) {
+          const int64_t r = first + (i == 0 ? row_anchor[path][size_t(j)] : j);
+          out.insert(out.end(), v.begin() + r * W, v.begin() + (r + 1) * W);
+        }
+        return out;
+      };
+      x0[path] = gather(call.x0, path * rows);
+      x[path] = gather(x[path], 0);
+      if (i == 0) held_kept[path] = gather(held[path], 0);
     }
+    const int64_t size = kept_rows * W;
     if (opt_.fuse_every_step && P == 2)
-      for (int64_t k = 0; k < W; ++k) {
+      for (int64_t k = 0; k < size; ++k) {
         const float u = x0[kUncond][k], c = x0[kCond][k];
         x0[kUncond][k] = x0[kCond][k] = float(u + opt_.cfg_scale * (c - u));
       }
@@ -148,31 +177,34 @@ SampleTrace Sampler::sample(nn::Context& ctx, const nn::Encoded& enc, const nn::
       solver_update(sched_, grid, i, x[path], dir);
       last_dir[path] = dir;
       if (path == kCond)  // only the near-term groups move
-        for (int64_t k = 0; k < W; ++k)
-          if (far[k / 4]) x[path][k] = held_kept[path][k];
+        for (int64_t k = 0; k < size; ++k)
+          if (far[(k % W) / 4]) x[path][k] = held_kept[path][k];
       prev[path] = x0[path];
       last_x0[path] = x0[path];
     }
-    rows = 1;
+    rows = kept_rows;
     trace.calls.push_back(std::move(call));
   }
-  // Each path's final trajectory: its last data estimate or its state at t_min (the conditional path's
-  // far part from its last prediction, or the held anchor: clean when denoised); then the fusion over
-  // all groups.
+  // Each path's final trajectory (one per kept row): its last data estimate or its state at t_min (the
+  // conditional path's far part from its last prediction, or the held anchor: clean when denoised);
+  // then the fusion over all groups.
   const bool denoised = opt_.final == "denoised";
+  trace.rows = int(rows);
+  const int64_t size = rows * W;
   for (int path = 0; path < P; ++path) {
     std::vector<float> f = denoised ? last_dir[path] : x[path];
     if (path == kCond)
-      for (int64_t k = 0; k < W; ++k) {
-        if (!far[k / 4]) continue;
+      for (int64_t k = 0; k < size; ++k) {
+        if (!far[(k % W) / 4]) continue;
+        const int64_t anchor = opt_.keep == 1 ? trace.kept_anchor[path] : trace.row_anchor[size_t(k / W)];
         if (opt_.far_term == "prediction") f[k] = last_x0[path][k];
-        else f[k] = denoised ? anchors_[size_t(trace.kept_anchor[path] * W + k)] : held_kept[path][k];
+        else f[k] = denoised ? anchors_[size_t(anchor * W + k % W)] : held_kept[path][k];
       }
     trace.path_traj.push_back(std::move(f));
   }
   trace.final_traj = trace.path_traj[kUncond];
   if (P == 2)
-    for (int64_t k = 0; k < W; ++k) {
+    for (int64_t k = 0; k < size; ++k) {
       const float u = trace.path_traj[kUncond][k], c = trace.path_traj[kCond][k];
       trace.final_traj[k] = float(u + opt_.cfg_scale * (c - u));
     }

@@ -34,9 +34,13 @@ struct SamplerOptions {
   // tracker steers after.
   std::string final = "denoised";
   uint64_t seed = 0;
+  // Anchors kept per path after the first call: 1 is TDDM's top-score pruning; K > 1 keeps the K
+  // best scored on the conditional path (the same K on both paths, fused per anchor), 0 every anchor,
+  // for planners that choose among the plans themselves (tddm-hybrid).
+  int keep = 1;
 
   // From {"steps", "order", "t_max", "t_min", "t_far", "cfg_scale", "asymmetric_cfg", "fuse_every_step",
-  // "shared_anchor", "far_term", "final", "seed"}; unknown keys are errors naming `where`.
+  // "shared_anchor", "far_term", "final", "seed", "keep"}; unknown keys are errors naming `where`.
   static SamplerOptions from_json(const json& j, const std::string& where);
   json to_json() const;
 };
@@ -53,8 +57,10 @@ struct SamplerCall {
 
 struct SampleTrace {
   int paths = 1;
-  std::vector<float> final_traj;           // [80, 4] normalized, fused
-  std::vector<std::vector<float>> path_traj;  // per path [80, 4]
+  int rows = 1;                            // trajectories per path: 1, or the kept anchors (keep != 1)
+  std::vector<int64_t> row_anchor;         // keep != 1: the anchor of each row, best scored first
+  std::vector<float> final_traj;           // [rows, 80, 4] normalized, fused
+  std::vector<std::vector<float>> path_traj;  // per path [rows, 80, 4]
   std::vector<int> kept_anchor;            // per path: the anchor kept at the first call
   std::vector<SamplerCall> calls;
 };

@@ -17,6 +17,7 @@ add_library(tddm_sim STATIC
   evaluate.cpp
   bootstrap.cpp
   pdm_closed.cpp
+  proposals.cpp
   render_run.cpp
 )
 target_link_libraries(tddm_sim PUBLIC tddm_data tddm_util)

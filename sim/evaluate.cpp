@@ -26,6 +26,7 @@ ScenarioResult run_one(const data::Scenario& s, size_t index, Planner& planner, 
   SimRun run = simulate(s, planner, o.sim);
   r.metrics = evaluate_metrics(run.log, o.metrics);
   r.planner_seconds = run.planner_seconds;
+  r.planner_counters = run.planner_counters;
   r.sim_seconds = timer.seconds();
   return r;
 }
@@ -147,6 +148,7 @@ nlohmann::json result_to_json(const ScenarioResult& r) {
   j["type"] = r.type;
   j["sim_seconds"] = r.sim_seconds;
   j["planner_seconds"] = r.planner_seconds;
+  if (!r.planner_counters.empty()) j["planner_counters"] = r.planner_counters;
   return j;
 }
 

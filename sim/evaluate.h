@@ -21,6 +21,7 @@ struct ScenarioResult {
   std::string id, type;
   ScenarioMetrics metrics;
   double sim_seconds = 0, planner_seconds = 0;
+  std::map<std::string, double> planner_counters;
 };
 
 struct EvaluationOptions {

@@ -173,7 +173,8 @@ Trajectory PdmClosedPlanner::idm_rollout(const data::WorldSnapshot& snap, int pa
   return plan;
 }
 
-void PdmClosedPlanner::score(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents) {
+void PdmClosedPlanner::score(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents,
+                             double prior_weight) {
   const data::VehicleGeometry& g = snap.ego_geometry;
   const int window = int(std::lround(metric_params_.direction_window_s / kDt));
   const double ego_radius = 0.5 * (g.length + g.width);
@@ -230,13 +231,38 @@ void PdmClosedPlanner::score(const data::WorldSnapshot& snap, const std::vector<
     pr.raw_progress = paths_[0].project(c1).s - paths_[0].project(c0).s;
   }
   // Progress normalised by the best progress among proposals that pass the multipliers.
-  double best = 0;
-  for (const auto& pr : proposals_) best = std::max(best, pr.raw_progress * pr.metric[0] * pr.metric[1] * pr.metric[2]);
+  // The prior term, likewise relative to the call's best prior.
+  double best = 0, top_prior = 0;
+  for (const auto& pr : proposals_) {
+    best = std::max(best, pr.raw_progress * pr.metric[0] * pr.metric[1] * pr.metric[2]);
+    top_prior = std::max(top_prior, pr.prior);
+  }
   for (auto& pr : proposals_) {
     const double multiplier = pr.metric[0] * pr.metric[1] * pr.metric[2];
     pr.metric[3] = best > 0.1 ? pr.raw_progress * multiplier / best : (multiplier > 0 ? 1.0 : 0.0);
-    pr.score = multiplier * (5 * pr.metric[3] + 5 * pr.metric[4] + 2 * pr.metric[5]) / 12.0;
+    const double prior = top_prior > 0 ? pr.prior / top_prior : 0.0;
+    pr.score = multiplier * (5 * pr.metric[3] + 5 * pr.metric[4] + 2 * pr.metric[5] + prior_weight * prior) / (12.0 + prior_weight);
   }
+}
+
+// Highest score; equal scores go to the higher prior, then to the lower index (deterministic).
+size_t PdmClosedPlanner::best_proposal() const {
+  size_t best = 0;
+  for (size_t i = 1; i < proposals_.size(); ++i) {
+    const PdmProposal &a = proposals_[i], &b = proposals_[best];
+    if (a.score > b.score || (a.score == b.score && a.prior > b.prior)) best = i;
+  }
+  return best;
+}
+
+// The proposal's first proposal_horizon seconds through the LQR tracker and the bicycle.
+void PdmClosedPlanner::simulate(const data::WorldSnapshot& snap, PdmProposal& pr) const {
+  const EgoState& ego = snap.ego();
+  const int sim_steps = int(std::lround(p_.proposal_horizon / kDt));
+  const ReferenceTrajectory ref(pr.plan, ego.pose());
+  pr.simulated.reserve(size_t(sim_steps) + 1);
+  pr.simulated.push_back(ego);
+  for (int k = 0; k < sim_steps; ++k) pr.simulated.push_back(track_step(pr.simulated.back(), ref, kDt * k, tracker_));
 }
 
 Trajectory PdmClosedPlanner::brake_plan(const EgoState& ego) const {
@@ -253,41 +279,54 @@ Trajectory PdmClosedPlanner::brake_plan(const EgoState& ego) const {
   return plan;
 }
 
-Trajectory PdmClosedPlanner::plan(const data::WorldSnapshot& snap) {
+Trajectory PdmClosedPlanner::plan_with(const data::WorldSnapshot& snap, const std::vector<ExternalProposal>& external,
+                                       const ProposalMix& mix) {
   proposals_.clear();
+  chosen_ = -1;
   if (!map_query_ || &map_query_->map() != snap.map) map_query_ = std::make_unique<LatticeMapQuery>(*snap.map);
   braked_ = false;
   const EgoState& ego = snap.ego();
-  if (!update_paths(snap)) return standing_plan(ego.pose());  // off the lane graph: stop
+  if (!update_paths(snap)) {  // off the lane graph: no centreline to measure progress on
+    if (external.empty()) return standing_plan(ego.pose());
+    size_t top = 0;
+    for (size_t i = 1; i < external.size(); ++i)
+      if (external[i].prior > external[top].prior) top = i;
+    chosen_ = int(top);
+    return external[top].plan;
+  }
 
   const int plan_steps = int(std::lround(p_.plan_horizon / kDt));
-  const int sim_steps = int(std::lround(p_.proposal_horizon / kDt));
   const auto agents = forecast(snap, plan_steps);
-  const double limit = snap.map->lanes[size_t(paths_[0].lane_at(paths_[0].project({ego.x, ego.y}).s))].speed_limit;
-  const double speed_limit = limit > 0 ? limit : p_.unknown_limit_speed;
-
-  for (size_t pi = 0; pi < p_.lateral_offsets.size(); ++pi) {
-    const PathOccupancy occ = occupancy(snap, int(pi) + 1, agents);
-    for (size_t si = 0; si < p_.speed_factors.size(); ++si) {
-      PdmProposal pr;
-      pr.path = int(pi), pr.speed = int(si);
-      pr.plan = idm_rollout(snap, int(pi) + 1, p_.speed_factors[si] * speed_limit, occ);
-      const ReferenceTrajectory ref(pr.plan, ego.pose());
-      pr.simulated.reserve(size_t(sim_steps) + 1);
-      pr.simulated.push_back(ego);
-      for (int k = 0; k < sim_steps; ++k) pr.simulated.push_back(track_step(pr.simulated.back(), ref, kDt * k, tracker_));
-      proposals_.push_back(std::move(pr));
+  if (mix.centreline) {
+    const double limit = snap.map->lanes[size_t(paths_[0].lane_at(paths_[0].project({ego.x, ego.y}).s))].speed_limit;
+    const double speed_limit = limit > 0 ? limit : p_.unknown_limit_speed;
+    for (size_t pi = 0; pi < p_.lateral_offsets.size(); ++pi) {
+      const PathOccupancy occ = occupancy(snap, int(pi) + 1, agents);
+      for (size_t si = 0; si < p_.speed_factors.size(); ++si) {
+        PdmProposal pr;
+        pr.path = int(pi), pr.speed = int(si);
+        pr.plan = idm_rollout(snap, int(pi) + 1, p_.speed_factors[si] * speed_limit, occ);
+        proposals_.push_back(std::move(pr));
+      }
     }
   }
-  score(snap, agents);
+  for (size_t i = 0; i < external.size(); ++i) {
+    PdmProposal pr;
+    pr.source = int(i);
+    pr.prior = external[i].prior;
+    pr.plan = external[i].plan;
+    proposals_.push_back(std::move(pr));
+  }
+  TDDM_CHECK(!proposals_.empty(), "pdm-closed: no proposals to score (centreline off and no external proposals)");
+  for (PdmProposal& pr : proposals_) simulate(snap, pr);
+  score(snap, agents, mix.prior_weight);
 
-  size_t best = 0;
-  for (size_t i = 1; i < proposals_.size(); ++i)
-    if (proposals_[i].score > proposals_[best].score) best = i;
+  const size_t best = best_proposal();
   if (proposals_[best].time_to_collision <= p_.brake_time && ego.vx <= p_.brake_max_speed) {
     braked_ = true;
     return brake_plan(ego);
   }
+  chosen_ = int(best);
   return proposals_[best].plan;
 }
 

@@ -43,10 +43,27 @@ struct PdmParams {
   static PdmParams from_json(const nlohmann::json& config);
 };
 
-// One proposal: its plan (t = 0 first), its simulated states and its score.
+// A proposal made by another planner (tddm-hybrid's model plans): a world-frame plan and the
+// proposer's own score of it (a probability; 0 when it has none).
+struct ExternalProposal {
+  Trajectory plan;
+  double prior = 0;
+};
+
+// Which proposals plan_with() ranks, and how the proposer's score enters the ranking.
+struct ProposalMix {
+  bool centreline = true;   // PDM's own centre-line proposals beside the external ones
+  // 0: the prior only breaks ties; w > 0: the prior, divided by the largest prior of the call, is a
+  // weighted term beside progress (5), TTC (5) and comfort (2), inside the multipliers.
+  double prior_weight = 0;
+};
+
+// One proposal: its plan (t = 0 first for the centre-line ones), its simulated states and its score.
 struct PdmProposal {
-  int path = 0;           // index into lateral_offsets
-  int speed = 0;          // index into speed_factors
+  int source = -1;        // -1: a centre-line proposal; else the index of the external proposal
+  int path = 0;           // index into lateral_offsets (centre-line proposals)
+  int speed = 0;          // index into speed_factors (centre-line proposals)
+  double prior = 0;       // the proposer's score (external proposals)
   Trajectory plan;
   std::vector<data::EgoState> simulated;
   std::array<double, 6> metric{};  // collision, drivable, direction, progress (normalised), TTC, comfort
@@ -74,9 +91,16 @@ class PdmClosedPlanner : public Planner {
     paths_.clear();
     map_query_.reset();
   }
-  Trajectory plan(const data::WorldSnapshot& snap) override;
-  // The proposals of the last plan() call (empty after a stop or an emergency brake).
+  Trajectory plan(const data::WorldSnapshot& snap) override { return plan_with(snap, {}, {}); }
+  // The selection of every PDM-style planner: the centre-line proposals (if mix.centreline) and the
+  // external ones, simulated through the tracker, scored and ranked (score, then prior, then the lower
+  // index); the best one's plan, or an emergency brake. Off the lane graph: the external proposal with
+  // the highest prior (progress cannot be measured), or a stop when there is none.
+  Trajectory plan_with(const data::WorldSnapshot& snap, const std::vector<ExternalProposal>& external, const ProposalMix& mix);
+  // The proposals of the last call (empty after a stop) and the index of the one returned (-1 after a
+  // stop or an emergency brake).
   const std::vector<PdmProposal>& proposals() const { return proposals_; }
+  int chosen() const { return chosen_; }
   bool braked() const { return braked_; }
 
  private:
@@ -85,7 +109,9 @@ class PdmClosedPlanner : public Planner {
   PathOccupancy occupancy(const data::WorldSnapshot& snap, int path,
                           const std::vector<std::vector<AgentFrame>>& agents) const;
   Trajectory idm_rollout(const data::WorldSnapshot& snap, int path, double target_speed, const PathOccupancy& occ) const;
-  void score(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents);
+  void simulate(const data::WorldSnapshot& snap, PdmProposal& proposal) const;
+  void score(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents, double prior_weight);
+  size_t best_proposal() const;
   Trajectory brake_plan(const data::EgoState& ego) const;
 
   PdmParams p_;
@@ -97,6 +123,7 @@ class PdmClosedPlanner : public Planner {
   RouteFollower route_;
   std::vector<int64_t> collided_;  // tracks the ego has touched in this scenario: ignored from then on
   std::vector<PdmProposal> proposals_;
+  int chosen_ = -1;
   bool braked_ = false;
 };
 

@@ -1,6 +1,7 @@
 // The planner interface of the simulator: a world snapshot in, a trajectory out. The baselines, the
 // PDM-Closed planner and the learnt TDDM planner all implement it; the simulator knows nothing else.
 #pragma once
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -23,6 +24,9 @@ class Planner {
   // Called once before a scenario's simulation starts (log replay reads the expert log here).
   virtual void reset(const data::Scenario& scenario) {}
   virtual Trajectory plan(const data::WorldSnapshot& snapshot) = 0;
+  // Counts the planner keeps since reset() (tddm-hybrid: calls, calls that chose a model proposal);
+  // the simulator sums them over scenarios into summary.json's "planner_counters".
+  virtual std::map<std::string, double> counters() const { return {}; }
 };
 
 }  // namespace tddm::sim

@@ -67,6 +67,7 @@ SimRun simulate(const data::Scenario& s, Planner& planner, const SimOptions& opt
     run.log.ego.push_back(ego);
     run.log.agents.push_back(agents->current());
   }
+  run.planner_counters = planner.counters();
   return run;
 }
 

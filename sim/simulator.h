@@ -27,6 +27,7 @@ struct SimOptions {
 struct SimRun {
   SimLog log;
   double planner_seconds = 0;  // time spent inside Planner::plan
+  std::map<std::string, double> planner_counters;  // Planner::counters() at the end of the run
 };
 
 // Runs the scenario with the planner (reset() first). The log holds simulated_steps(s) + 1 states.

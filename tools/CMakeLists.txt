@@ -11,6 +11,7 @@ add_executable(tddm
   cmd_export.cpp
   cmd_infer.cpp
   bench_plan.cpp
+  bench_planners.cpp
   cmd_sim.cpp
   cmd_world.cpp
 )

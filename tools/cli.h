@@ -9,6 +9,7 @@ void add_bench_command(CLI::App& app);  // cmd_bench.cpp: tddm bench ops|model|d
 void add_model_commands(CLI::App& app);  // cmd_model.cpp: tddm info
 void add_bench_model(CLI::App& bench);   // bench_model.cpp: tddm bench model
 void add_bench_plan(CLI::App& bench);    // bench_plan.cpp: tddm bench plan
+void add_bench_planners(CLI::App& bench);  // bench_planners.cpp: tddm bench planners
 void add_anchor_commands(CLI::App& app);  // cmd_anchors.cpp: tddm anchors
 void add_train_commands(CLI::App& app);   // cmd_train.cpp: tddm train
 void add_export_commands(CLI::App& app);  // cmd_export.cpp: tddm export

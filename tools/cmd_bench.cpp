@@ -16,6 +16,7 @@ void add_bench_command(CLI::App& app) {
   add_bench_data(*bench);
   add_bench_model(*bench);
   add_bench_plan(*bench);
+  add_bench_planners(*bench);
 }
 
 }  // namespace tddm::cli

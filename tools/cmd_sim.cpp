@@ -90,7 +90,11 @@ void run_simulate(const SimulateArgs& a) {
   const double seconds = timer.seconds();
 
   double planner_seconds = 0;
-  for (const auto& r : results) planner_seconds += r.planner_seconds;
+  std::map<std::string, double> counters;
+  for (const auto& r : results) {
+    planner_seconds += r.planner_seconds;
+    for (const auto& [key, value] : r.planner_counters) counters[key] += value;
+  }
   const sim::Summary summary = sim::summarize(results);
   nlohmann::json extra = {{"scenario_file", a.scenarios},
                           {"overrides", a.overrides},
@@ -98,6 +102,7 @@ void run_simulate(const SimulateArgs& a) {
                           {"jobs", jobs},
                           {"wall_seconds", seconds},
                           {"planner_seconds", planner_seconds}};
+  if (!counters.empty()) extra["planner_counters"] = counters;
   write_results(a.out, results);
   write_text_atomic(a.out + "/summary.json", sim::summary_to_json(summary, a.planner, mode, extra).dump(2) + "\n");
   const std::string preamble = cat("Scenarios: `", a.scenarios, "` (", results.size(), "), jobs ", jobs, ", ",

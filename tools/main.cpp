@@ -1,6 +1,7 @@
 #include <cstdio>
 #include <exception>
 
+#include "infer/hybrid.h"
 #include "infer/planner.h"
 #include "tools/cli.h"
 #include "util/error.h"
@@ -8,7 +9,8 @@
 int main(int argc, char** argv) {
   CLI::App app{"tddm: the Temporally Decoupled Diffusion Model planner (train, run, evaluate)"};
   app.require_subcommand(1);
-  tddm::infer::register_tddm_planner();  // --planner tddm for tddm simulate
+  tddm::infer::register_tddm_planner();    // --planner tddm for tddm simulate
+  tddm::infer::register_hybrid_planner();  // --planner tddm-hybrid
   app.set_version_flag("--version", "tddm 0.1");
   tddm::cli::add_bench_command(app);
   tddm::cli::add_model_commands(app);

@@ -267,3 +267,43 @@ TEST(Planner, FixedNoiseGivesTheSamePlanTwiceAndFoldersReloadExactly) {
     EXPECT_NE(std::string(e.what()).find("stpes"), std::string::npos) << e.what();
   }
 }
+
+// keep = 0 (tddm-hybrid): every anchor goes on through every call, best scored first, and each one's
+// final plan is what the pruned sampler gives for it when both paths keep that anchor (batched rows
+// are independent); keep = K keeps the first K of those rows.
+TEST(Sampler, WithoutPruningEveryAnchorIsSolvedAsThePrunedOneWouldBe) {
+  Fixture f;
+  const SamplerNoise noise = SamplerNoise::draw(5, 2, 5, 80);
+  SamplerOptions pruned;
+  pruned.shared_anchor = true;  // both paths keep one anchor: the fusion is per anchor, as without pruning
+  const SampleTrace one = f.run(pruned, noise);
+  SamplerOptions all = pruned;
+  all.keep = 0;
+  const SampleTrace every = f.run(all, noise);
+  ASSERT_EQ(every.rows, 5);
+  ASSERT_EQ(every.final_traj.size(), 5u * 320u);
+  ASSERT_EQ(every.path_traj[1].size(), 5u * 320u);
+  EXPECT_EQ(every.calls[1].logits.size(), 10u);  // 2 paths x 5 anchors on the second call too
+  EXPECT_EQ(every.kept_anchor, one.kept_anchor);
+  const int W = 320;
+  // Rows best scored first on the conditional path.
+  ASSERT_EQ(every.row_anchor.size(), 5u);
+  const float* lg = &every.calls[0].logits[5];
+  EXPECT_EQ(every.row_anchor[0], std::max_element(lg, lg + 5) - lg);
+  for (int r = 1; r < 5; ++r) EXPECT_GE(lg[every.row_anchor[r - 1]], lg[every.row_anchor[r]]);
+  const int j = int(std::find(every.row_anchor.begin(), every.row_anchor.end(), one.kept_anchor[0]) - every.row_anchor.begin());
+  ASSERT_LT(j, 5);
+  const std::vector<float> row(every.final_traj.begin() + j * W, every.final_traj.begin() + (j + 1) * W);
+  EXPECT_LT(max_diff(row, one.final_traj), 1e-5);
+  // The other anchors' plans differ from it (they are proposals of their own).
+  const int other = (j + 1) % 5;
+  const std::vector<float> row2(every.final_traj.begin() + other * W, every.final_traj.begin() + (other + 1) * W);
+  EXPECT_GT(max_diff(row2, one.final_traj), 1e-3);
+  // keep = 2: the first two of those rows.
+  all.keep = 2;
+  const SampleTrace two = f.run(all, noise);
+  ASSERT_EQ(two.rows, 2);
+  EXPECT_EQ(two.calls[1].logits.size(), 4u);
+  EXPECT_LT(max_diff(two.final_traj, std::vector<float>(every.final_traj.begin(), every.final_traj.begin() + 2 * W)), 1e-5);
+  EXPECT_EQ(SamplerOptions::from_json({{"keep", 0}}, "x").keep, 0);
+}

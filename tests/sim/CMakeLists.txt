@@ -6,3 +6,4 @@ tddm_add_test(test_sim_simulator SOURCES test_simulator.cpp LIBS tddm_sim tddm_s
 tddm_add_test(test_sim_pdm SOURCES test_pdm.cpp LIBS tddm_sim tddm_sim_testing)
 tddm_add_test(test_sim_route SOURCES test_route.cpp LIBS tddm_sim tddm_sim_testing)
 tddm_add_test(test_sim_bootstrap SOURCES test_bootstrap.cpp LIBS tddm_sim)
+tddm_add_test(test_sim_proposals SOURCES test_proposals.cpp LIBS tddm_sim tddm_sim_testing)
