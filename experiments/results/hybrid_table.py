@@ -46,6 +46,11 @@ def main():
         rows.append((p, lambda sp, m, p=p: load_json(os.path.join(base, sp, f"{p}-{m}", "summary.json"))))
 
     print("# tddm-hybrid: the learnt proposals scored by PDM-Closed's scorer\n")
+    print("Made by `experiments/results/make_hybrid_eval.sh` (model folder, splits, this file; VARIANTS as")
+    print("listed below), from deterministic runs: closed-loop score (CLS, 0-100) with 95 % percentile-")
+    print("bootstrap intervals over scenarios. The settings were chosen on the dev split")
+    print("(docs/simulation.md, section tddm-hybrid); these splits were evaluated once with them. A")
+    print("variant without R figures was run NR only.\n")
     print("Variants (`tddm simulate --planner tddm-hybrid --model MODEL KEY=VALUE ...`):\n")
     for n in names:
         o = overrides[n]
