@@ -6,7 +6,10 @@
 #   experiments/results/make_hybrid_eval.sh MODEL_DIR SPLITS OUT_MD [WORK_DIR] [JOBS]
 #
 # VARIANTS (environment): space-separated NAME=OVERRIDES, overrides separated by ';', "-" for none;
-# default "model=lateral_offsets=[0.0,-1.0,1.0] model+pdm=centreline=true". Baselines come from runs/baselines, plain TDDM from
+# default "model=- model+pdm=centreline=true" (the planner's defaults, with and without PDM's
+# centre-line proposals). experiments/results/hybrid.md was made with
+#   VARIANTS="model=- model+pdm=centreline=true wide60=anchors=0" and SPLITS
+#   val14,test14-random,test14-hard,holdout (wide60 run NR only, before the dev study chose 5 anchors). Baselines come from runs/baselines, plain TDDM from
 # runs/tddm_eval/<model> (make_tddm_eval.sh; run where missing). Every run is deterministic. Example:
 #   experiments/results/make_hybrid_eval.sh models/tddm-world val14,test14-random,test14-hard \
 #       experiments/results/hybrid.md
@@ -18,7 +21,7 @@ SPLITS=$2
 OUT=$3
 WORK=${4:-runs/hybrid/$(basename "$MODEL")}
 JOBS=${5:-2}
-VARIANTS=${VARIANTS:-"model=lateral_offsets=[0.0,-1.0,1.0] model+pdm=centreline=true"}
+VARIANTS=${VARIANTS:-"model=- model+pdm=centreline=true"}
 BASE=runs/baselines
 PLAIN=runs/tddm_eval/$(basename "$MODEL")
 TDDM=build/tddm
