@@ -97,8 +97,9 @@ class PdmClosedPlanner : public Planner {
   // index); the best one's plan, or an emergency brake. Off the lane graph: the external proposal with
   // the highest prior (progress cannot be measured), or a stop when there is none.
   Trajectory plan_with(const data::WorldSnapshot& snap, const std::vector<ExternalProposal>& external, const ProposalMix& mix);
-  // The proposals of the last call (empty after a stop) and the index of the one returned (-1 after a
-  // stop or an emergency brake).
+  // The proposals of the last call (empty after a stop or off the lane graph) and the index of the one
+  // returned: into proposals(), or into `external` when proposals() is empty; -1 after a stop or an
+  // emergency brake.
   const std::vector<PdmProposal>& proposals() const { return proposals_; }
   int chosen() const { return chosen_; }
   bool braked() const { return braked_; }
