@@ -32,6 +32,9 @@ run acc3 $ALL $ONE accel_max=1.5 decel_max=1000
 run wide $ALL "$WIDE"
 run k10-wide anchors=10 "$WIDE"
 run k5-wide anchors=5 "$WIDE"
+run k5-wide-w2 anchors=5 "$WIDE" model_score_weight=2
+run k5-wide-w6 anchors=5 "$WIDE" model_score_weight=6
+run k5-wide-hist20 anchors=5 "$WIDE" pdm.comfort_history=20
 run k3-wide anchors=3 "$WIDE"
 run k5 anchors=5 $ONE
 run k5-wide5 anchors=5 'lateral_offsets=[0.0,-0.5,0.5,-1.0,1.0]'
@@ -49,6 +52,9 @@ python3 experiments/results/hybrid_dev_table.py \
   "$OUT/wide-nr=\`anchors=0\`, offsets -1, 0, 1 m (60 plans)" \
   "$OUT/k10-wide-nr=\`anchors=10\`, offsets -1, 0, 1 m (30 plans)" \
   "$OUT/k5-wide-nr=**defaults**: \`anchors=5\`, offsets -1, 0, 1 m (15 plans)" \
+  "$OUT/k5-wide-w2-nr=defaults with \`model_score_weight=2\`" \
+  "$OUT/k5-wide-w6-nr=defaults with \`model_score_weight=6\`" \
+  "$OUT/k5-wide-hist20-nr=defaults with \`pdm.comfort_history=20\`" \
   "$OUT/k3-wide-nr=\`anchors=3\`, offsets -1, 0, 1 m (9 plans)" \
   "$OUT/k5-nr=\`anchors=5\`, no offsets (5 plans)" \
   "$OUT/k5-wide5-nr=\`anchors=5\`, offsets -1, -0.5, 0, 0.5, 1 m (25 plans)" \
