@@ -69,14 +69,9 @@ void HybridPlanner::reset(const data::Scenario& scenario) {
 std::vector<sim::ExternalProposal> HybridPlanner::proposals(const data::WorldSnapshot& snapshot) {
   const PlanOutput out = model_->plan_sample(data::build_scene(snapshot));
   const data::Pose ego_pose = snapshot.ego().pose();
-  const data::Frame ego(ego_pose);
   std::vector<sim::ExternalProposal> pool;
   for (size_t m = 0; m < out.proposals.size(); ++m) {
-    sim::Trajectory plan;
-    for (size_t t = 0; t < out.proposals[m].size(); ++t) {
-      plan.t.push_back(0.1 * double(t + 1));
-      plan.poses.push_back(ego.to_world(out.proposals[m][t]));
-    }
+    const sim::Trajectory plan = world_trajectory(out.proposals[m], ego_pose);
     for (double offset : p_.lateral_offsets)
       for (double factor : p_.speed_factors) {
         sim::Trajectory copy = sim::widen_proposal(plan, ego_pose, offset, factor);

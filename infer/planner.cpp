@@ -61,15 +61,18 @@ PlanOutput TddmPlanner::plan_sample(const data::SceneSample& raw, const std::vec
   return out;
 }
 
-sim::Trajectory TddmPlanner::plan(const data::WorldSnapshot& snapshot) {
-  const PlanOutput out = plan_sample(data::build_scene(snapshot));
-  const data::Frame ego(snapshot.ego().pose());
+sim::Trajectory world_trajectory(const std::vector<data::Pose>& plan, const data::Pose& ego_pose) {
+  const data::Frame ego(ego_pose);
   sim::Trajectory traj;
-  for (size_t t = 0; t < out.plan.size(); ++t) {
+  for (size_t t = 0; t < plan.size(); ++t) {
     traj.t.push_back(0.1 * double(t + 1));
-    traj.poses.push_back(ego.to_world(out.plan[t]));
+    traj.poses.push_back(ego.to_world(plan[t]));
   }
   return traj;
+}
+
+sim::Trajectory TddmPlanner::plan(const data::WorldSnapshot& snapshot) {
+  return world_trajectory(plan_sample(data::build_scene(snapshot)).plan, snapshot.ego().pose());
 }
 
 void register_tddm_planner() {

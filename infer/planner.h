@@ -51,6 +51,9 @@ class TddmPlanner : public sim::Planner {
   PlanOutput last_;
 };
 
+// An ego-frame plan (t = 0.1 ... 8.0 s at 10 Hz) as the simulator's world-frame trajectory.
+sim::Trajectory world_trajectory(const std::vector<data::Pose>& plan, const data::Pose& ego_pose);
+
 // Makes `--planner tddm --model DIR [infer.key=value ...]` known to the simulator's registry.
 void register_tddm_planner();
 

@@ -8,6 +8,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include "data/scenario_io.h"
@@ -67,11 +68,9 @@ void run_planners_bench(const PlannersBenchOptions& o) {
     const size_t colon = name.find(':');
     const std::string planner_name = name.substr(0, colon);
     std::vector<std::string> overrides;
-    for (size_t at = colon; at != std::string::npos && at + 1 < name.size();) {
-      const size_t next = name.find(';', at + 1);
-      overrides.push_back(name.substr(at + 1, next == std::string::npos ? std::string::npos : next - at - 1));
-      at = next;
-    }
+    std::stringstream settings(colon == std::string::npos ? "" : name.substr(colon + 1));
+    for (std::string item; std::getline(settings, item, ';');)
+      if (!item.empty()) overrides.push_back(item);
     const bool learnt = planner_name.rfind("tddm", 0) == 0;
     TimedPlanner planner(sim::make_planner(planner_name, {learnt ? o.model : "", overrides}));
     for (size_t i = 0; i < n; ++i) sim::simulate(file.read(i), planner);

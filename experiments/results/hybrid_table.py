@@ -7,24 +7,14 @@ usage: hybrid_table.py WORK_DIR BASELINE_DIR PLAIN_TDDM_DIR SPLITS VARIANTS
 Reads WORK/<split>/<variant>-{nr,r}/summary.json, BASELINE/<split>/<planner>-{nr,r}/summary.json and
 PLAIN/<split>/tddm-{nr,r}/summary.json; prints markdown to stdout.
 """
-import json
 import os
 import sys
 
-
-def load_json(path):
-    try:
-        with open(path) as f:
-            return json.load(f)
-    except FileNotFoundError:
-        return None
+from eval_table import load_json, with_ci
 
 
-def with_ci(s):
-    if s is None:
-        return "-"
-    lo, hi = s.get("score_ci95", [float("nan")] * 2)
-    return f"{s['score']:.2f} [{lo:.1f}, {hi:.1f}]"
+def cell(s):
+    return "-" if s is None else with_ci(s)
 
 
 def model_share(s):
@@ -60,7 +50,7 @@ def main():
     print(header)
     print("|" + " --- |" * (1 + 2 * len(splits)))
     for label, get in rows:
-        cells = [with_ci(get(sp, m)) for sp in splits for m in ("nr", "r")]
+        cells = [cell(get(sp, m)) for sp in splits for m in ("nr", "r")]
         print(f"| {label} | " + " | ".join(cells) + " |")
     print("\nShare of planner calls that returned a model proposal (the rest: PDM's centre-line proposals,")
     print("emergency brakes, stops):\n")
