@@ -1,5 +1,6 @@
 #include "data/augment.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "data/geometry.h"
@@ -103,6 +104,12 @@ bool perturb_state(SceneSample& s, const AugmentOptions& opt, Rng& rng) {
   e[6] = float(e[6] + noise[5]);
   e[7] = float(e[7] + noise[6]);
   if (opt.refine_frames > 0 && opt.refine_frames + 1 < kFuture) refine_future(s, opt.refine_frames);
+  return true;
+}
+
+bool drop_ego_state(SceneSample& s, const AugmentOptions& opt, Rng& rng) {
+  if (opt.state_dropout <= 0 || rng.uniform() >= opt.state_dropout) return false;
+  std::fill(s.ego_current_state.begin() + 4, s.ego_current_state.begin() + 10, 0.0f);
   return true;
 }
 

@@ -21,6 +21,10 @@ struct AugmentOptions {
   double min_speed = 2.0;  // m/s, on the current vx
   std::array<double, 7> half_width = {0.0, 0.75, 0.35, 1.0, 0.5, 0.2, 0.1};  // x, y, yaw, vx, vy, ax, ay
   int refine_frames = 20;  // future frames replaced (t = 0.1 ... 2.0 s); the quintic ends at the next one
+  // PlanTF's state dropout: the probability that a training sample's ego kinematics (vx, vy, ax, ay,
+  // steering, yaw rate) are zeroed, so a model with the ego-state token cannot lean on them alone
+  // (the copy-the-past shortcut). Independent of `enabled`; 0 = off (and no draw).
+  double state_dropout = 0.0;
 };
 
 // Draws from rng (always the same number of draws, perturbed or not) and perturbs s in place;
@@ -30,5 +34,9 @@ bool perturb_state(SceneSample& s, const AugmentOptions& opt, Rng& rng);
 // The rigid change of frame used by perturb_state: moves every non-padding row of every key into the
 // frame whose origin is `origin` (x, y, heading in the current ego frame). Exposed for tests.
 void reexpress(SceneSample& s, double x, double y, double heading);
+
+// State dropout: with probability opt.state_dropout zeroes ego_current_state[4..9]; one draw when
+// state_dropout > 0, none otherwise (so runs without it keep their random streams). Returns whether it did.
+bool drop_ego_state(SceneSample& s, const AugmentOptions& opt, Rng& rng);
 
 }  // namespace tddm::data

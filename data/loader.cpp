@@ -214,6 +214,7 @@ void Loader::Impl::assemble(const std::vector<int64_t>& idx, const std::vector<s
     const size_t c = size_t(std::find(chunk_units.begin(), chunk_units.end(), u) - chunk_units.begin());
     SceneSample s = files[f]->sample_from(*chunks[c], local);
     const bool augmented = rng ? perturb_state(s, opt.augment, *rng) : false;
+    if (rng) drop_ego_state(s, opt.augment, *rng);  // after the perturbation, which reads vx
     put_sample(out, int(j), s, opt.stats, idx[j], augmented);
   }
 }
@@ -247,7 +248,7 @@ SceneBatch Loader::Impl::build(int64_t global) {
   }
   Rng rng = Rng::derive(opt.augment_seed, (uint64_t(epoch) << 32) ^ uint64_t(b));
   SceneBatch out;
-  assemble(idx, chunks, us, opt.augment.enabled ? &rng : nullptr, out);
+  assemble(idx, chunks, us, opt.augment.enabled || opt.augment.state_dropout > 0 ? &rng : nullptr, out);
   return out;
 }
 

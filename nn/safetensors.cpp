@@ -70,7 +70,8 @@ void save_safetensors(const std::string& path, const ag::ParameterStore<float>& 
   out.commit();
 }
 
-json load_safetensors(const std::string& path, ag::ParameterStore<float>& store, std::vector<float>* values) {
+json load_safetensors(const std::string& path, ag::ParameterStore<float>& store, std::vector<float>* values,
+                      std::vector<std::string>* missing) {
   std::ifstream in;
   uint64_t data_start = 0, file_size = 0;
   json header = read_header(path, in, data_start, file_size);
@@ -81,6 +82,10 @@ json load_safetensors(const std::string& path, ag::ParameterStore<float>& store,
     if (!store.find(it.key()).valid()) fail(path, ": tensor '", it.key(), "' is not a parameter of this model");
   }
   for (const auto& e : store.entries()) {
+    if (!header.contains(e.name) && missing) {
+      missing->push_back(e.name);
+      continue;
+    }
     if (!header.contains(e.name)) fail(path, ": tensor '", e.name, "' missing");
     const json& t = header[e.name];
     const std::string dtype = t.value("dtype", "");

@@ -22,8 +22,10 @@ void save_safetensors(const std::string& path, const ag::ParameterStore<float>& 
                       const std::vector<float>* values = nullptr);
 
 // Loads into the store (or into `values`, laid out like it); every tensor must match by name, shape
-// and dtype, with nothing missing or extra. Returns the metadata.
-json load_safetensors(const std::string& path, ag::ParameterStore<float>& store, std::vector<float>* values = nullptr);
+// and dtype, with nothing missing or extra. Returns the metadata. With `missing` given, parameters the
+// file lacks are listed there and keep their values instead of failing (fine-tuning a grown model).
+json load_safetensors(const std::string& path, ag::ParameterStore<float>& store, std::vector<float>* values = nullptr,
+                      std::vector<std::string>* missing = nullptr);
 
 // The header's "__metadata__" only (cheap: reads the header).
 json read_safetensors_metadata(const std::string& path);

@@ -33,7 +33,10 @@ nlohmann::json PdmParams::defaults() {
           {"brake_time", d.brake_time},
           {"brake_max_speed", d.brake_max_speed},
           {"brake_decel", d.brake_decel},
-          {"comfort_history", d.comfort_history}};
+          {"comfort_history", d.comfort_history},
+          {"consistency_weight", d.consistency_weight},
+          {"consistency_horizon", d.consistency_horizon},
+          {"consistency_distance", d.consistency_distance}};
 }
 
 PdmParams PdmParams::from_json(const nlohmann::json& c) {
@@ -53,7 +56,13 @@ PdmParams PdmParams::from_json(const nlohmann::json& c) {
   p.brake_max_speed = c.at("brake_max_speed").get<double>();
   p.brake_decel = c.at("brake_decel").get<double>();
   p.comfort_history = c.at("comfort_history").get<int>();
+  p.consistency_weight = c.at("consistency_weight").get<double>();
+  p.consistency_horizon = c.at("consistency_horizon").get<double>();
+  p.consistency_distance = c.at("consistency_distance").get<double>();
   TDDM_CHECK(p.comfort_history >= 0, "planner 'pdm-closed': comfort_history must be >= 0");
+  TDDM_CHECK(p.consistency_weight >= 0, "planner 'pdm-closed': consistency_weight must be >= 0");
+  TDDM_CHECK(p.consistency_horizon > 0 && p.consistency_distance > 0,
+             "planner 'pdm-closed': consistency_horizon and consistency_distance must be > 0");
   TDDM_CHECK(!p.lateral_offsets.empty() && !p.speed_factors.empty(), "planner 'pdm-closed': no proposals to make");
   TDDM_CHECK(p.proposal_horizon > 0.5 && p.proposal_horizon <= p.plan_horizon, "planner 'pdm-closed': proposal_horizon ",
              p.proposal_horizon, " must lie in (0.5, ", p.plan_horizon, "]");
@@ -241,8 +250,22 @@ void PdmClosedPlanner::score(const data::WorldSnapshot& snap, const std::vector<
     const double multiplier = pr.metric[0] * pr.metric[1] * pr.metric[2];
     pr.metric[3] = best > 0.1 ? pr.raw_progress * multiplier / best : (multiplier > 0 ? 1.0 : 0.0);
     const double prior = top_prior > 0 ? pr.prior / top_prior : 0.0;
-    pr.score = multiplier * (5 * pr.metric[3] + 5 * pr.metric[4] + 2 * pr.metric[5] + prior_weight * prior) / (12.0 + prior_weight);
+    const double wc = p_.consistency_weight;
+    pr.consistency = consistency(pr.simulated);
+    pr.score = multiplier *
+               (5 * pr.metric[3] + 5 * pr.metric[4] + 2 * pr.metric[5] + prior_weight * prior + wc * pr.consistency) /
+               (12.0 + prior_weight + wc);
   }
+}
+
+// 1 - (mean distance to the previous choice's prediction) / consistency_distance, clipped to [0, 1];
+// 1 when there is no previous choice (the first call, after a brake or a stop).
+double PdmClosedPlanner::consistency(const std::vector<EgoState>& simulated) const {
+  if (previous_.empty()) return 1.0;
+  const size_t n = std::min({simulated.size(), previous_.size(), size_t(std::lround(p_.consistency_horizon / kDt)) + 1});
+  double sum = 0;
+  for (size_t k = 0; k < n; ++k) sum += std::hypot(simulated[k].x - previous_[k].x, simulated[k].y - previous_[k].y);
+  return std::max(0.0, 1.0 - sum / double(n) / p_.consistency_distance);
 }
 
 // Highest score; equal scores go to the higher prior, then to the lower index (deterministic).
@@ -287,6 +310,7 @@ Trajectory PdmClosedPlanner::plan_with(const data::WorldSnapshot& snap, const st
   braked_ = false;
   const EgoState& ego = snap.ego();
   if (!update_paths(snap)) {  // off the lane graph: no centreline to measure progress on
+    previous_.clear();
     if (external.empty()) return standing_plan(ego.pose());
     size_t top = 0;
     for (size_t i = 1; i < external.size(); ++i)
@@ -324,9 +348,12 @@ Trajectory PdmClosedPlanner::plan_with(const data::WorldSnapshot& snap, const st
   const size_t best = best_proposal();
   if (proposals_[best].time_to_collision <= p_.brake_time && ego.vx <= p_.brake_max_speed) {
     braked_ = true;
+    previous_.clear();
     return brake_plan(ego);
   }
   chosen_ = int(best);
+  // The roll-out's state k + 1 is where this choice puts the ego k steps after the next call.
+  previous_.assign(proposals_[best].simulated.begin() + 1, proposals_[best].simulated.end());
   return proposals_[best].plan;
 }
 

@@ -39,6 +39,15 @@ struct PdmParams {
   // proposal (only from the current state on), so a proposal whose acceleration breaks with the
   // ego's current motion fails it; 0 scores the proposal alone.
   int comfort_history = 10;
+  // Consistency with the last call's choice: the mean distance between a proposal's simulated
+  // positions and those the chosen proposal of the previous call predicted for the same times, over
+  // consistency_horizon seconds, scored 1 - d / consistency_distance (at least 0) as a weighted term of
+  // weight consistency_weight beside progress 5, TTC 5 and comfort 2 (0 = off, PDM-Closed's own rule).
+  // It keeps a planner from switching between plans of different speed every call (the jerk the
+  // comfort metric sees over a whole run, which no single proposal shows).
+  double consistency_weight = 0;
+  double consistency_horizon = 2.0;   // s
+  double consistency_distance = 2.0;  // m
   static nlohmann::json defaults();
   static PdmParams from_json(const nlohmann::json& config);
 };
@@ -67,6 +76,7 @@ struct PdmProposal {
   Trajectory plan;
   std::vector<data::EgoState> simulated;
   std::array<double, 6> metric{};  // collision, drivable, direction, progress (normalised), TTC, comfort
+  double consistency = 0;          // [0, 1]: agreement with the previous call's choice (1 with none)
   double raw_progress = 0;         // m along the centreline
   double score = 0;
   double time_to_collision = 1e9;  // s to the first at-fault collision
@@ -90,6 +100,7 @@ class PdmClosedPlanner : public Planner {
     collided_.clear();
     paths_.clear();
     map_query_.reset();
+    previous_.clear();
   }
   Trajectory plan(const data::WorldSnapshot& snap) override { return plan_with(snap, {}, {}); }
   // The selection of every PDM-style planner: the centre-line proposals (if mix.centreline) and the
@@ -113,6 +124,7 @@ class PdmClosedPlanner : public Planner {
   void simulate(const data::WorldSnapshot& snap, PdmProposal& proposal) const;
   void score(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents, double prior_weight);
   size_t best_proposal() const;
+  double consistency(const std::vector<data::EgoState>& simulated) const;
   Trajectory brake_plan(const data::EgoState& ego) const;
 
   PdmParams p_;
@@ -124,6 +136,7 @@ class PdmClosedPlanner : public Planner {
   RouteFollower route_;
   std::vector<int64_t> collided_;  // tracks the ego has touched in this scenario: ignored from then on
   std::vector<PdmProposal> proposals_;
+  std::vector<data::EgoState> previous_;  // the last call's chosen roll-out, from its second state on
   int chosen_ = -1;
   bool braked_ = false;
 };

@@ -45,7 +45,20 @@ void write_results(const std::string& dir, const std::vector<sim::ScenarioResult
   write_text_atomic(dir + "/results.jsonl", lines);
 }
 
-// Re-simulates the n worst scenarios (runs are deterministic) and draws them.
+// The ego's simulated states, one CSV row per step (what the comfort and progress metrics read).
+void write_ego_states(const sim::SimLog& log, const std::string& path) {
+  std::string text = "step,t,x,y,heading,vx,vy,ax,ay,steering,yaw_rate\n";
+  char row[256];
+  for (size_t k = 0; k < log.ego.size(); ++k) {
+    const data::EgoState& e = log.ego[k];
+    std::snprintf(row, sizeof row, "%zu,%.1f,%.4f,%.4f,%.5f,%.4f,%.4f,%.4f,%.4f,%.5f,%.5f\n", k, log.dt * double(k), e.x, e.y,
+                  e.heading, e.vx, e.vy, e.ax, e.ay, e.steering, e.yaw_rate);
+    text += row;
+  }
+  write_text_atomic(path, text);
+}
+
+// Re-simulates the n worst scenarios (runs are deterministic) and draws them, with their ego states.
 void render_worst(const data::ScenarioFile& file, const std::vector<sim::ScenarioResult>& results,
                   const SimulateArgs& a, const sim::EvaluationOptions& options) {
   if (a.renders <= 0 || results.empty()) return;
@@ -66,6 +79,7 @@ void render_worst(const data::ScenarioFile& file, const std::vector<sim::Scenari
     std::snprintf(name, sizeof name, "%02d-", ++rank);
     sim::render_run(run.log, m, cat(a.planner, " ", a.mode, ": ", s.id, " (", s.type, ")"),
                     cat(dir, "/", name, s.id, ".svg"));
+    write_ego_states(run.log, cat(dir, "/", name, s.id, ".csv"));
   }
   omp_set_num_threads(threads_before);
 }
@@ -310,7 +324,7 @@ void add_sim_commands(CLI::App& app) {
   cmd->add_option("--out", sim_args.out, "output directory")->required();
   cmd->add_option("--jobs", sim_args.jobs, "worker threads (0 = all cores)");
   cmd->add_option("--limit", sim_args.limit, "only the first N scenarios (0 = all)");
-  cmd->add_option("--renders", sim_args.renders, "SVG renders of the N worst scenarios");
+  cmd->add_option("--renders", sim_args.renders, "SVG renders (and ego-state CSVs) of the N worst scenarios");
   cmd->add_option("overrides", sim_args.overrides, "planner config overrides key=value");
   cmd->callback([] { run_simulate(sim_args); });
 

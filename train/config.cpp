@@ -25,6 +25,7 @@ json train_defaults() {
         {"augment_probability", 0.5},
         {"augment_min_speed", 2.0},
         {"augment_half_width", {0.0, 0.75, 0.35, 1.0, 0.5, 0.2, 0.1}},
+        {"state_dropout", 0.0},
         {"scenario_types", json::array()},
         {"val_samples", 512}}},
       {"optimizer",
@@ -51,6 +52,7 @@ json train_defaults() {
       {"log", {{"every", 50}, {"val_every", 500}, {"checkpoint_every", 1000}, {"keep_every", 0}, {"progress", true}}},
       {"out", ""},
       {"init", ""},
+      {"init_new_parameters", false},
       {"nan_policy", "stop"},
   };
 }
@@ -169,6 +171,9 @@ TrainConfig train_config_from_json(const json& user, const std::string& src) {
   }
   TDDM_CHECK(c.data.augment_options.probability >= 0 && c.data.augment_options.probability <= 1, src,
              ": key 'data.augment_probability' must be in [0, 1]");
+  c.data.augment_options.state_dropout = at<double>(j, "data.state_dropout", src);
+  TDDM_CHECK(c.data.augment_options.state_dropout >= 0 && c.data.augment_options.state_dropout <= 1, src,
+             ": key 'data.state_dropout' must be in [0, 1]");
   c.data.scenario_types = at<std::vector<std::string>>(j, "data.scenario_types", src);
   c.data.val_samples = at<int>(j, "data.val_samples", src);
 
@@ -205,6 +210,7 @@ TrainConfig train_config_from_json(const json& user, const std::string& src) {
   c.progress = at<bool>(j, "log.progress", src);
   c.out = at<std::string>(j, "out", src);
   c.init = at<std::string>(j, "init", src);
+  c.init_new_parameters = at<bool>(j, "init_new_parameters", src);
   c.nan_policy = at<std::string>(j, "nan_policy", src);
   validate(c, src);
 

@@ -80,6 +80,7 @@ struct TrainConfig {
   std::string out;         // run folder
   std::string nan_policy = "stop";  // "stop" or "skip"
   std::string init;                 // a model folder whose weights start the run (fine-tuning); "" = fresh
+  bool init_new_parameters = false;  // the run's model may add parameters to init's (they start fresh)
   bool progress = true;
 
   json resolved;  // the full resolved config (model inlined), saved as config.json

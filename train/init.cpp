@@ -30,7 +30,8 @@ std::string first_difference(const json& a, const json& b, const std::string& pa
 
 }  // namespace
 
-void init_from_model_folder(const std::string& dir, const nn::ModelConfig& config, nn::TddmModel& model) {
+std::vector<std::string> init_from_model_folder(const std::string& dir, const nn::ModelConfig& config,
+                                                nn::TddmModel& model, bool new_parameters) {
   TDDM_CHECK(fs::is_directory(dir), dir, ": not a model folder (no such directory) for init");
   const std::string cfg_path = (fs::path(dir) / "config.json").string();
   const json folder = load_json_file(cfg_path);
@@ -38,6 +39,11 @@ void init_from_model_folder(const std::string& dir, const nn::ModelConfig& confi
   const nn::ModelConfig theirs = nn::ModelConfig::from_json(folder["model"], cfg_path);
   const json a = config.to_json(), b = theirs.to_json();
   const std::string diff = first_difference(a, b, "");
+  std::vector<std::string> fresh;
+  if (new_parameters) {
+    nn::load_safetensors((fs::path(dir) / "model.safetensors").string(), model.params().store(), nullptr, &fresh);
+    return fresh;
+  }
   if (!diff.empty()) {
     std::string pointer = "/" + diff;
     for (char& c : pointer) c = c == '.' ? '/' : c;
@@ -46,6 +52,7 @@ void init_from_model_folder(const std::string& dir, const nn::ModelConfig& confi
          " has ", b.contains(p) ? b[p].dump() : "nothing");
   }
   nn::load_safetensors((fs::path(dir) / "model.safetensors").string(), model.params().store());
+  return fresh;
 }
 
 }  // namespace tddm::train

@@ -1,15 +1,20 @@
 // Fine-tuning: a run that starts from a model folder's weights (`tddm train --init MODEL_DIR`,
 // config key "init") instead of a fresh initialization. The optimizer starts fresh; the model config
 // of the run must equal the folder's, key by key, or the run stops naming the first difference.
+// With new_parameters (config key "init_new_parameters") the run's model may grow the folder's, for
+// example by an ego-state token: the configs may differ, but every tensor of the folder must be a
+// parameter of the run with the same shape; the run's other parameters keep their fresh values.
 #pragma once
 #include <string>
+#include <vector>
 
 #include "nn/model.h"
 
 namespace tddm::train {
 
 // Loads DIR/model.safetensors (the EMA weights of an export) into `model` after checking DIR/config.json's
-// "model" against `config`.
-void init_from_model_folder(const std::string& dir, const nn::ModelConfig& config, nn::TddmModel& model);
+// "model" against `config`. Returns the names of the parameters left fresh (empty unless new_parameters).
+std::vector<std::string> init_from_model_folder(const std::string& dir, const nn::ModelConfig& config,
+                                                nn::TddmModel& model, bool new_parameters = false);
 
 }  // namespace tddm::train

@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -84,7 +85,10 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
 
   model_ = std::make_unique<nn::TddmModel>(s.cfg.model);
   model_->initialize(s.cfg.seed);
-  if (!resume && !s.cfg.init.empty()) init_from_model_folder(s.cfg.init, s.cfg.model, *model_);
+  if (!resume && !s.cfg.init.empty()) {
+    const auto fresh = init_from_model_folder(s.cfg.init, s.cfg.model, *model_, s.cfg.init_new_parameters);
+    for (const auto& name : fresh) std::fprintf(stderr, "init: %s is not in %s: it starts fresh\n", name.c_str(), s.cfg.init.c_str());
+  }
   ema_ = model_->params().store().values();
   s.adam = AdamW(ema_.size());
   s.step = std::make_unique<ShardedStep>(*model_, *s.objective, s.cfg.shards);
@@ -112,6 +116,7 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
   vo.files = s.files.val.empty() ? s.files.train : s.files.val;
   vo.workers = 0;
   vo.augment.enabled = false;
+  vo.augment.state_dropout = 0;
   vo.shuffle = false;
   data::Loader val_loader(vo);
   const int64_t nv = std::min<int64_t>(s.cfg.data.val_samples, val_loader.num_samples());

@@ -63,6 +63,32 @@ TEST(Augment, SlowOrDisabledLeavesTheSampleAlone) {
   EXPECT_FALSE(perturb_state(off, opt, a));
 }
 
+TEST(Augment, StateDropoutZeroesTheKinematicsOnly) {
+  AugmentOptions opt;
+  SceneSample s = straight_sample(8, 0);
+  s.ego_current_state[6] = 0.5f, s.ego_current_state[9] = 0.1f;
+  const SceneSample before = s;
+  // Off: the sample and the random stream are left alone.
+  Rng a(5), b(5);
+  EXPECT_FALSE(drop_ego_state(s, opt, a));
+  EXPECT_EQ(a.next_u64(), b.next_u64());
+  EXPECT_EQ(s.ego_current_state, before.ego_current_state);
+  // Always: vx ... yaw rate become 0, the pose columns and everything else stay.
+  opt.state_dropout = 1;
+  EXPECT_TRUE(drop_ego_state(s, opt, a));
+  for (int c = 0; c < 4; ++c) EXPECT_EQ(s.ego_current_state[c], before.ego_current_state[c]) << c;
+  for (int c = 4; c < 10; ++c) EXPECT_EQ(s.ego_current_state[c], 0.0f) << c;
+  EXPECT_EQ(s.ego_agent_future, before.ego_agent_future);
+  // In between: about that share of the samples.
+  opt.state_dropout = 0.3;
+  int dropped = 0;
+  for (int i = 0; i < 2000; ++i) {
+    SceneSample t = before;
+    dropped += drop_ego_state(t, opt, a);
+  }
+  EXPECT_NEAR(dropped / 2000.0, 0.3, 0.04);
+}
+
 TEST(Augment, QuinticReproducesPolynomialMotionExactly) {
   // With zero noise the refined first 2 s must equal the logged ones: the quintic through a
   // constant-acceleration path (central differences are exact for quadratics) is that path.

@@ -1,7 +1,7 @@
 // Proposals from another planner in PDM-Closed's selection (what tddm-hybrid builds on): widening a
 // plan, one external proposal is returned as it is, centre-line proposals alone plan exactly as
-// pdm-closed, ties go to the higher prior and then to the lower index, the prior as a weighted term,
-// and the multipliers keep a favoured but unsafe proposal out.
+// pdm-closed, ties go to the higher prior and then to the lower index, the prior and the consistency
+// with the previous choice as weighted terms, and the multipliers keep a favoured but unsafe proposal out.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -139,6 +139,36 @@ TEST(PlanWith, ThePriorAsAWeightedTermInsideTheMultipliers) {
   pdm.plan_with(snap, {{off_road, 1.0}, {fast, 0.01}}, {false, 50.0});
   EXPECT_EQ(pdm.proposals()[0].score, 0.0);
   EXPECT_EQ(pdm.chosen(), 1);
+}
+
+TEST(PlanWith, ConsistencyWithThePreviousChoiceAsAWeightedTerm) {
+  const auto s = open_road();
+  const auto snap = snapshot_at_start(s);
+  const Trajectory slow = straight_plan(snap.ego(), 5), fast = straight_plan(snap.ego(), 10);
+  PdmParams params;
+  params.consistency_weight = 50;
+  PdmClosedPlanner with(params), without;
+  for (PdmClosedPlanner* pdm : {&with, &without}) {
+    pdm->reset(s);
+    // The first call has nothing to agree with: every proposal scores 1 on consistency.
+    pdm->plan_with(snap, {{slow, 0.5}}, {false, 0.0});
+    EXPECT_EQ(pdm->proposals()[0].consistency, 1.0);
+    pdm->plan_with(snap, {{fast, 0.5}, {slow, 0.5}}, {false, 0.0});
+  }
+  // After choosing the slow plan, the slow one agrees with it better than the fast one ...
+  const auto& p = with.proposals();
+  EXPECT_GT(p[1].consistency, 0.5);
+  EXPECT_LT(p[0].consistency, p[1].consistency);
+  const double expected = (5 * p[1].metric[3] + 5 * p[1].metric[4] + 2 * p[1].metric[5] + 50 * p[1].consistency) / 62.0;
+  EXPECT_NEAR(p[1].score, expected, 1e-12);
+  // ... so a heavy consistency weight keeps it, where PDM-Closed's own rule takes the faster one.
+  EXPECT_EQ(with.chosen(), 1);
+  EXPECT_EQ(without.chosen(), 0);
+  // reset() forgets the previous choice.
+  with.reset(s);
+  with.plan_with(snap, {{fast, 0.5}, {slow, 0.5}}, {false, 0.0});
+  EXPECT_EQ(with.proposals()[0].consistency, 1.0);
+  EXPECT_EQ(with.chosen(), 0);
 }
 
 TEST(LimitAcceleration, RetimesOnlyWhatTheLimitsForbid) {

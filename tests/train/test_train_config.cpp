@@ -69,6 +69,9 @@ TEST(TrainConfig, ErrorsNameTheKey) {
   j = minimal();
   j["model"] = {{"decoder", {{"layout", "zigzag"}}}};
   expect_error(j, "decoder.layout");
+  j = minimal();
+  j["data"]["state_dropout"] = 1.5;
+  expect_error(j, "data.state_dropout");
   EXPECT_THROW(load_train_config("/nonexistent/run.json", {}), Error);
 }
 

@@ -203,4 +203,37 @@ TEST(FineTune, InitStartsFromTheFolderWeights) {
     EXPECT_NE(what.find("hidden"), std::string::npos) << what;
     EXPECT_NE(what.find(folder), std::string::npos) << what;
   }
+
+  // A model grown by the ego-state token: refused as it is, accepted with init_new_parameters, the
+  // folder's tensors loaded and the token's left at their fresh values.
+  json grown = j;
+  grown["model"]["encoder"]["ego_state_token"] = true;
+  EXPECT_THROW(train::Trainer(train::train_config_from_json(grown, "grown"), run_data({TrainData::get().scenes}),
+                              fresh_dir("init_grown_bad"), false),
+               Error);
+  grown["init_new_parameters"] = true;
+  train::Trainer g(train::train_config_from_json(grown, "grown"), run_data({TrainData::get().scenes}),
+                   fresh_dir("init_grown_run"), false);
+  json fresh_grown = grown;
+  fresh_grown.erase("init");
+  train::Trainer gf(train::train_config_from_json(fresh_grown, "fresh_grown"), run_data({TrainData::get().scenes}),
+                    fresh_dir("init_grown_fresh"), false);
+  const auto loaded = infer::load_model_folder(folder);
+  const auto& folder_store = loaded.model->params().store();
+  const auto& grown_store = g.model().params().store();
+  int fresh_tensors = 0;
+  for (const auto& e : grown_store.entries()) {
+    const auto theirs = folder_store.find(e.name);
+    const auto* mine = grown_store.values().data() + e.offset;
+    const auto* untouched = gf.model().params().store().values().data() + e.offset;
+    if (!theirs.valid()) {
+      ++fresh_tensors;
+      EXPECT_EQ(e.name.rfind("encoder.ego_state.", 0), 0u) << e.name;
+      EXPECT_TRUE(std::equal(mine, mine + e.shape.numel(), untouched)) << e.name;
+    } else {
+      const auto* want = folder_store.values().data() + folder_store.entry(theirs).offset;
+      EXPECT_TRUE(std::equal(mine, mine + e.shape.numel(), want)) << e.name;
+    }
+  }
+  EXPECT_EQ(fresh_tensors, 4);  // fc1 and fc2, weight and bias
 }
