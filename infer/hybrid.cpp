@@ -87,6 +87,9 @@ sim::Trajectory HybridPlanner::plan(const data::WorldSnapshot& snapshot) {
   const sim::Trajectory plan = scorer_.plan_with(snapshot, pool, {p_.centreline, p_.model_score_weight});
   counters_["calls"] += 1;
   const int chosen = scorer_.chosen();
+  // Calls whose choice fails the comfort check on its own roll-out (with the ego's recent past).
+  if (chosen >= 0 && !scorer_.proposals().empty() && scorer_.proposals()[size_t(chosen)].metric[5] == 0)
+    counters_["uncomfortable_chosen"] += 1;
   if (scorer_.braked()) counters_["braked"] += 1;
   else if (chosen < 0) counters_["stopped"] += 1;
   else if (scorer_.proposals().empty() || scorer_.proposals()[size_t(chosen)].source >= 0) {

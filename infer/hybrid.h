@@ -45,7 +45,8 @@ class HybridPlanner : public sim::Planner {
   void reset(const data::Scenario& scenario) override;
   sim::Trajectory plan(const data::WorldSnapshot& snapshot) override;
   // calls, model_chosen (calls returning a model proposal), model_top_chosen (... the one of the
-  // model's most probable anchor), centreline_chosen, braked, stopped.
+  // model's most probable anchor), centreline_chosen, braked, stopped, uncomfortable_chosen (calls
+  // whose choice failed the scorer's comfort check on its own roll-out).
   std::map<std::string, double> counters() const override { return counters_; }
   const sim::PdmClosedPlanner& scorer() const { return scorer_; }
   const HybridParams& params() const { return p_; }

@@ -34,6 +34,7 @@ nlohmann::json PdmParams::defaults() {
           {"brake_max_speed", d.brake_max_speed},
           {"brake_decel", d.brake_decel},
           {"comfort_history", d.comfort_history},
+          {"comfort_weight", d.comfort_weight},
           {"consistency_weight", d.consistency_weight},
           {"consistency_horizon", d.consistency_horizon},
           {"consistency_distance", d.consistency_distance}};
@@ -56,6 +57,8 @@ PdmParams PdmParams::from_json(const nlohmann::json& c) {
   p.brake_max_speed = c.at("brake_max_speed").get<double>();
   p.brake_decel = c.at("brake_decel").get<double>();
   p.comfort_history = c.at("comfort_history").get<int>();
+  p.comfort_weight = c.at("comfort_weight").get<double>();
+  TDDM_CHECK(p.comfort_weight >= 0, "planner 'pdm-closed': comfort_weight must be >= 0");
   p.consistency_weight = c.at("consistency_weight").get<double>();
   p.consistency_horizon = c.at("consistency_horizon").get<double>();
   p.consistency_distance = c.at("consistency_distance").get<double>();
@@ -253,8 +256,9 @@ void PdmClosedPlanner::score(const data::WorldSnapshot& snap, const std::vector<
     const double wc = p_.consistency_weight;
     pr.consistency = consistency(pr.simulated);
     pr.score = multiplier *
-               (5 * pr.metric[3] + 5 * pr.metric[4] + 2 * pr.metric[5] + prior_weight * prior + wc * pr.consistency) /
-               (12.0 + prior_weight + wc);
+               (5 * pr.metric[3] + 5 * pr.metric[4] + p_.comfort_weight * pr.metric[5] + prior_weight * prior +
+                wc * pr.consistency) /
+               (10.0 + p_.comfort_weight + prior_weight + wc);
   }
 }
 

@@ -39,10 +39,14 @@ struct PdmParams {
   // proposal (only from the current state on), so a proposal whose acceleration breaks with the
   // ego's current motion fails it; 0 scores the proposal alone.
   int comfort_history = 10;
+  // The comfort term's weight beside progress 5 and TTC 5 (PDM-Closed: 2). One uncomfortable choice
+  // fails a whole run's comfort metric, while one call's progress gain is small, so a proposer whose
+  // plans differ in acceleration (tddm-hybrid) may want it heavier.
+  double comfort_weight = 2.0;
   // Consistency with the last call's choice: the mean distance between a proposal's simulated
   // positions and those the chosen proposal of the previous call predicted for the same times, over
   // consistency_horizon seconds, scored 1 - d / consistency_distance (at least 0) as a weighted term of
-  // weight consistency_weight beside progress 5, TTC 5 and comfort 2 (0 = off, PDM-Closed's own rule).
+  // weight consistency_weight beside progress 5, TTC 5 and comfort (0 = off, PDM-Closed's own rule).
   // It keeps a planner from switching between plans of different speed every call (the jerk the
   // comfort metric sees over a whole run, which no single proposal shows).
   double consistency_weight = 0;

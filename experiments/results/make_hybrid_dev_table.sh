@@ -42,6 +42,10 @@ run k5-wide-speed anchors=5 "$WIDE" 'speed_factors=[0.5,1.0]'
 run centre $ALL $ONE centreline=true
 run centre-w2 $ALL $ONE centreline=true model_score_weight=2
 run k5-wide-centre anchors=5 "$WIDE" centreline=true
+run k5-wide-cons2 anchors=5 "$WIDE" pdm.consistency_weight=2
+run k5-wide-cons4 anchors=5 "$WIDE" pdm.consistency_weight=4
+run k5-wide-comfort5 anchors=5 "$WIDE" pdm.comfort_weight=5
+run k5-wide-comfort10 anchors=5 "$WIDE" pdm.comfort_weight=10
 python3 experiments/results/hybrid_dev_table.py \
   "runs/tddm_eval/tddm-world/dev/tddm-nr=tddm (plain: pruned to one plan)" \
   "$OUT/model-nr=\`anchors=0 lateral_offsets=[0]\`: all 20 model plans" \
@@ -55,6 +59,10 @@ python3 experiments/results/hybrid_dev_table.py \
   "$OUT/k5-wide-w2-nr=defaults with \`model_score_weight=2\`" \
   "$OUT/k5-wide-w6-nr=defaults with \`model_score_weight=6\`" \
   "$OUT/k5-wide-hist20-nr=defaults with \`pdm.comfort_history=20\`" \
+  "$OUT/k5-wide-cons2-nr=defaults with \`pdm.consistency_weight=2\`" \
+  "$OUT/k5-wide-cons4-nr=defaults with \`pdm.consistency_weight=4\`" \
+  "$OUT/k5-wide-comfort5-nr=defaults with \`pdm.comfort_weight=5\`" \
+  "$OUT/k5-wide-comfort10-nr=defaults with \`pdm.comfort_weight=10\`" \
   "$OUT/k3-wide-nr=\`anchors=3\`, offsets -1, 0, 1 m (9 plans)" \
   "$OUT/k5-nr=\`anchors=5\`, no offsets (5 plans)" \
   "$OUT/k5-wide5-nr=\`anchors=5\`, offsets -1, -0.5, 0, 0.5, 1 m (25 plans)" \

@@ -141,6 +141,37 @@ TEST(PlanWith, ThePriorAsAWeightedTermInsideTheMultipliers) {
   EXPECT_EQ(pdm.chosen(), 1);
 }
 
+// 8 s at 10 Hz from the ego along the x axis from `speed`, accelerating at `accel`.
+Trajectory accelerating_plan(const data::EgoState& ego, double speed, double accel) {
+  Trajectory plan;
+  for (int k = 1; k <= 80; ++k) {
+    const double t = 0.1 * k;
+    plan.t.push_back(t);
+    plan.poses.push_back({ego.x + speed * t + 0.5 * accel * t * t, ego.y, 0.0});
+  }
+  return plan;
+}
+
+TEST(PlanWith, ComfortWeightTradesProgressForComfort) {
+  const auto s = open_road();
+  const auto snap = snapshot_at_start(s);
+  const double v = snap.ego().vx;
+  const Trajectory steady = straight_plan(snap.ego(), v), hard = accelerating_plan(snap.ego(), v, 5.0);
+  PdmParams heavy;
+  heavy.comfort_weight = 10;
+  PdmClosedPlanner light_pdm, heavy_pdm(heavy);
+  for (PdmClosedPlanner* pdm : {&light_pdm, &heavy_pdm}) {
+    pdm->reset(s);
+    pdm->plan_with(snap, {{hard, 0.5}, {steady, 0.5}}, {false, 0.0});
+    EXPECT_EQ(pdm->proposals()[0].metric[5], 0.0);  // 5 m/s^2 fails the comfort check ...
+    EXPECT_EQ(pdm->proposals()[1].metric[5], 1.0);
+  }
+  EXPECT_EQ(light_pdm.chosen(), 0);  // ... but wins on progress at PDM-Closed's weight 2
+  EXPECT_EQ(heavy_pdm.chosen(), 1);
+  const auto& p = heavy_pdm.proposals();
+  EXPECT_NEAR(p[1].score, (5 * p[1].metric[3] + 5 * p[1].metric[4] + 10.0) / 20.0, 1e-12);
+}
+
 TEST(PlanWith, ConsistencyWithThePreviousChoiceAsAWeightedTerm) {
   const auto s = open_road();
   const auto snap = snapshot_at_start(s);
