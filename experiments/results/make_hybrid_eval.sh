@@ -7,9 +7,10 @@
 #
 # VARIANTS (environment): space-separated NAME=OVERRIDES, overrides separated by ';', "-" for none;
 # default "model=- model+pdm=centreline=true" (the planner's defaults, with and without PDM's
-# centre-line proposals). experiments/results/hybrid.md was made with
-#   VARIANTS="model=- model+pdm=centreline=true wide60=anchors=0" and SPLITS
-#   val14,test14-random,test14-hard,holdout (wide60 run NR only, before the dev study chose 5 anchors). Baselines come from runs/baselines, plain TDDM from
+# centre-line proposals). experiments/results/hybrid.md was made with the default VARIANTS and SPLITS
+#   val14,test14-random,test14-hard,holdout on models/tddm-world (S); hybrid_T.md, on the model shipped
+#   before it, with VARIANTS="model=- model+pdm=centreline=true wide60=anchors=0" (wide60 run NR only,
+#   before the dev study chose 5 anchors). Baselines come from runs/baselines, plain TDDM from
 # runs/tddm_eval/<model> (make_tddm_eval.sh; run where missing). Every run is deterministic. Example:
 #   experiments/results/make_hybrid_eval.sh models/tddm-world val14,test14-random,test14-hard \
 #       experiments/results/hybrid.md
