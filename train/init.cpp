@@ -37,13 +37,14 @@ std::vector<std::string> init_from_model_folder(const std::string& dir, const nn
   const json folder = load_json_file(cfg_path);
   TDDM_CHECK(folder.contains("model"), cfg_path, ": needs key 'model'");
   const nn::ModelConfig theirs = nn::ModelConfig::from_json(folder["model"], cfg_path);
-  const json a = config.to_json(), b = theirs.to_json();
-  const std::string diff = first_difference(a, b, "");
+  const std::string weights = (fs::path(dir) / "model.safetensors").string();
   std::vector<std::string> fresh;
-  if (new_parameters) {
-    nn::load_safetensors((fs::path(dir) / "model.safetensors").string(), model.params().store(), nullptr, &fresh);
+  if (new_parameters) {  // the tensors, not the configs, must agree (load_safetensors names a mismatch)
+    nn::load_safetensors(weights, model.params().store(), nullptr, &fresh);
     return fresh;
   }
+  const json a = config.to_json(), b = theirs.to_json();
+  const std::string diff = first_difference(a, b, "");
   if (!diff.empty()) {
     std::string pointer = "/" + diff;
     for (char& c : pointer) c = c == '.' ? '/' : c;
@@ -51,7 +52,7 @@ std::vector<std::string> init_from_model_folder(const std::string& dir, const nn
     fail("init: model key '", diff, "' differs: the run has ", a.contains(p) ? a[p].dump() : "nothing", ", ", cfg_path,
          " has ", b.contains(p) ? b[p].dump() : "nothing");
   }
-  nn::load_safetensors((fs::path(dir) / "model.safetensors").string(), model.params().store());
+  nn::load_safetensors(weights, model.params().store());
   return fresh;
 }
 
