@@ -87,17 +87,20 @@ sim::Trajectory HybridPlanner::plan(const data::WorldSnapshot& snapshot) {
   const sim::Trajectory plan = scorer_.plan_with(snapshot, pool, {p_.centreline, p_.model_score_weight});
   counters_["calls"] += 1;
   const int chosen = scorer_.chosen();
+  // The scored proposal returned; none after a stop or a brake, or off the lane graph (where `chosen`
+  // indexes the pool itself).
+  const sim::PdmProposal* picked =
+      chosen >= 0 && !scorer_.proposals().empty() ? &scorer_.proposals()[size_t(chosen)] : nullptr;
   // Calls whose choice fails the comfort check on its own roll-out (with the ego's recent past).
-  if (chosen >= 0 && !scorer_.proposals().empty() && scorer_.proposals()[size_t(chosen)].metric[5] == 0)
-    counters_["uncomfortable_chosen"] += 1;
+  if (picked && picked->metric[5] == 0) counters_["uncomfortable_chosen"] += 1;
   if (scorer_.braked()) counters_["braked"] += 1;
   else if (chosen < 0) counters_["stopped"] += 1;
-  else if (scorer_.proposals().empty() || scorer_.proposals()[size_t(chosen)].source >= 0) {
+  else if (!picked || picked->source >= 0) {
     counters_["model_chosen"] += 1;
     // The model's own first choice (its most probable anchor, any widening copy)?
     double top = 0;
     for (const auto& p : pool) top = std::max(top, p.prior);
-    const double prior = scorer_.proposals().empty() ? pool[size_t(chosen)].prior : scorer_.proposals()[size_t(chosen)].prior;
+    const double prior = picked ? picked->prior : pool[size_t(chosen)].prior;
     if (prior == top) counters_["model_top_chosen"] += 1;
   } else {
     counters_["centreline_chosen"] += 1;

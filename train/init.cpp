@@ -38,8 +38,8 @@ std::vector<std::string> init_from_model_folder(const std::string& dir, const nn
   TDDM_CHECK(folder.contains("model"), cfg_path, ": needs key 'model'");
   const nn::ModelConfig theirs = nn::ModelConfig::from_json(folder["model"], cfg_path);
   const std::string weights = (fs::path(dir) / "model.safetensors").string();
-  std::vector<std::string> fresh;
   if (new_parameters) {  // the tensors, not the configs, must agree (load_safetensors names a mismatch)
+    std::vector<std::string> fresh;
     nn::load_safetensors(weights, model.params().store(), nullptr, &fresh);
     return fresh;
   }
@@ -53,7 +53,7 @@ std::vector<std::string> init_from_model_folder(const std::string& dir, const nn
          " has ", b.contains(p) ? b[p].dump() : "nothing");
   }
   nn::load_safetensors(weights, model.params().store());
-  return fresh;
+  return {};
 }
 
 }  // namespace tddm::train

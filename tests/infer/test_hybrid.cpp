@@ -86,6 +86,10 @@ TEST(Hybrid, PlansAndCountsWhoseProposalWasChosen) {
   EXPECT_EQ(c["calls"], 1.0);
   EXPECT_EQ(c["model_chosen"] + c["braked"] + c["stopped"], 1.0);
   EXPECT_EQ(c["centreline_chosen"], 0.0);
+  // uncomfortable_chosen counts the call exactly when the returned proposal failed its comfort check.
+  const int chosen = model_only.scorer().chosen();
+  const double failed = chosen >= 0 && model_only.scorer().proposals()[size_t(chosen)].metric[5] == 0 ? 1.0 : 0.0;
+  EXPECT_EQ(c["uncomfortable_chosen"], failed);
 
   infer::HybridPlanner with_pdm(kModel, {"centreline=true", "model_score_weight=2"});
   with_pdm.reset(s.scenario);
