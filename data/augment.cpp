@@ -107,6 +107,59 @@ bool perturb_state(SceneSample& s, const AugmentOptions& opt, Rng& rng) {
   return true;
 }
 
+void retime_speed_by(SceneSample& s, double factor, double accel) {
+  float* f = s.ego_agent_future.data();
+  float* e = s.ego_current_state.data();
+  // The expert's path: origin then the 80 future poses; arc length at each, speeds between them.
+  std::array<double, kFuture + 1> arc{}, heading{};
+  for (int k = 1; k <= kFuture; ++k) {
+    const float* p = f + 3 * (k - 1);
+    const double px = k > 1 ? p[-3] : 0.0, py = k > 1 ? p[-2] : 0.0;
+    arc[size_t(k)] = arc[size_t(k - 1)] + std::hypot(p[0] - px, p[1] - py);
+    heading[size_t(k)] = heading[size_t(k - 1)] + wrap_angle(p[2] - heading[size_t(k - 1)]);  // unwrapped
+  }
+  const double v0 = e[4], gap0 = (factor - 1.0) * v0;        // gap0 <= 0: the new start is slower
+  const double close_s = std::max(0.5, std::abs(gap0) / accel);  // the gap closes linearly over close_s
+  auto gap = [&](double t) { return gap0 * std::max(0.0, 1.0 - t / close_s); };
+  std::array<float, 3 * kFuture> out{};
+  double s_new = 0.0, v_prev = std::max(0.0, v0 + gap0);
+  size_t seg = 1;
+  for (int k = 1; k <= kFuture; ++k) {
+    const double v_expert = (arc[size_t(k)] - arc[size_t(k - 1)]) / kDt;
+    const double v = std::max(0.0, v_expert + gap(k * kDt));
+    s_new = std::min(s_new + 0.5 * (v_prev + v) * kDt, arc[size_t(k)]);  // never ahead of the expert
+    v_prev = v;
+    while (seg < kFuture && arc[seg] < s_new) ++seg;  // s_new in (arc[seg - 1], arc[seg]]
+    const double len = arc[seg] - arc[seg - 1], u = len > 1e-9 ? (s_new - arc[seg - 1]) / len : 1.0;
+    const double ax = seg > 1 ? f[3 * (seg - 2)] : 0.0, ay = seg > 1 ? f[3 * (seg - 2) + 1] : 0.0;
+    const float* b = f + 3 * (seg - 1);
+    out[size_t(3 * (k - 1))] = float(ax + u * (b[0] - ax));
+    out[size_t(3 * (k - 1) + 1)] = float(ay + u * (b[1] - ay));
+    out[size_t(3 * (k - 1) + 2)] = float(wrap_angle(heading[seg - 1] + u * (heading[seg] - heading[seg - 1])));
+  }
+  std::copy(out.begin(), out.end(), f);
+  // The new current state: slower by the factor on the same path (same curvature, so the same
+  // steering), accelerating by the gap's closing rate more than the expert did.
+  e[4] = float(std::max(0.0, v0 + gap0)), e[5] = float(e[5] * factor);
+  e[6] = float(e[6] + (gap0 < 0 ? -gap0 / close_s : 0.0)), e[7] = float(e[7] * factor * factor);
+  e[9] = float(e[9] * factor);
+}
+
+bool retime_speed(SceneSample& s, const AugmentOptions& opt, Rng& rng) {
+  if (opt.speed_retime <= 0) return false;
+  const double u = rng.uniform(), factor = rng.uniform(opt.retime_factor[0], opt.retime_factor[1]);
+  if (u >= opt.speed_retime || s.ego_current_state[4] < opt.min_speed) return false;
+  retime_speed_by(s, factor, opt.retime_accel);
+  return true;
+}
+
+bool drop_speed_limits(SceneSample& s, const AugmentOptions& opt, Rng& rng) {
+  if (opt.limit_dropout <= 0 || rng.uniform() >= opt.limit_dropout) return false;
+  for (auto* v : {&s.lanes_speed_limit, &s.route_lanes_speed_limit}) std::fill(v->begin(), v->end(), 0.0f);
+  for (auto* v : {&s.lanes_has_speed_limit, &s.route_lanes_has_speed_limit}) std::fill(v->begin(), v->end(), 0);
+  return true;
+}
+
 bool drop_ego_state(SceneSample& s, const AugmentOptions& opt, Rng& rng) {
   if (opt.state_dropout <= 0 || rng.uniform() >= opt.state_dropout) return false;
   std::fill(s.ego_current_state.begin() + 4, s.ego_current_state.begin() + 10, 0.0f);

@@ -25,7 +25,23 @@ struct AugmentOptions {
   // steering, yaw rate) are zeroed, so a model with the ego-state token cannot lean on them alone
   // (the copy-the-past shortcut). Independent of `enabled`; 0 = off (and no draw).
   double state_dropout = 0.0;
+  // Speed re-timing: the probability that a training sample (ego vx >= min_speed) starts slower than
+  // its expert, at vx times a factor drawn from retime_factor, and follows the expert's path with the
+  // expert's speed profile plus a gap that closes at retime_accel m/s^2. In the generated world the
+  // expert's speed is nearly a function of the scene (limits, traffic), so without it a model learns
+  // to ignore its own speed. Independent of `enabled`; 0 = off (and no draw).
+  double speed_retime = 0.0;
+  std::array<double, 2> retime_factor = {0.0, 1.0};
+  double retime_accel = 1.5;
+  // Speed-limit dropout: the probability that a training sample's limits (lanes and route lanes) are
+  // all unknown (0, has_speed_limit 0), as on recorded data without posted limits. 0 = off (no draw).
+  double limit_dropout = 0.0;
 };
+
+// Whether any of the augmentations below draws from the loader's random stream.
+inline bool uses_rng(const AugmentOptions& o) {
+  return o.enabled || o.state_dropout > 0 || o.speed_retime > 0 || o.limit_dropout > 0;
+}
 
 // Draws from rng (always the same number of draws, perturbed or not) and perturbs s in place;
 // returns whether it did.
@@ -38,5 +54,15 @@ void reexpress(SceneSample& s, double x, double y, double heading);
 // State dropout: with probability opt.state_dropout zeroes ego_current_state[4..9]; one draw when
 // state_dropout > 0, none otherwise (so runs without it keep their random streams). Returns whether it did.
 bool drop_ego_state(SceneSample& s, const AugmentOptions& opt, Rng& rng);
+
+// Speed re-timing (see AugmentOptions::speed_retime): the new future keeps the expert's poses' path
+// (every point on the polyline origin -> future poses) and never runs ahead of the expert along it.
+// Draws twice when speed_retime > 0, never otherwise. Returns whether it re-timed.
+bool retime_speed(SceneSample& s, const AugmentOptions& opt, Rng& rng);
+// The same with a given factor (tests): the ego starts at factor * vx.
+void retime_speed_by(SceneSample& s, double factor, double accel);
+
+// Speed-limit dropout: one draw when limit_dropout > 0, none otherwise. Returns whether it dropped.
+bool drop_speed_limits(SceneSample& s, const AugmentOptions& opt, Rng& rng);
 
 }  // namespace tddm::data

@@ -213,7 +213,9 @@ void Loader::Impl::assemble(const std::vector<int64_t>& idx, const std::vector<s
     const int u = unit_of(idx[j]);
     const size_t c = size_t(std::find(chunk_units.begin(), chunk_units.end(), u) - chunk_units.begin());
     SceneSample s = files[f]->sample_from(*chunks[c], local);
+    if (rng) retime_speed(s, opt.augment, *rng);  // first: the perturbation starts from the new speed
     const bool augmented = rng ? perturb_state(s, opt.augment, *rng) : false;
+    if (rng) drop_speed_limits(s, opt.augment, *rng);
     if (rng) drop_ego_state(s, opt.augment, *rng);  // after the perturbation, which reads vx
     put_sample(out, int(j), s, opt.stats, idx[j], augmented);
   }
@@ -248,7 +250,7 @@ SceneBatch Loader::Impl::build(int64_t global) {
   }
   Rng rng = Rng::derive(opt.augment_seed, (uint64_t(epoch) << 32) ^ uint64_t(b));
   SceneBatch out;
-  assemble(idx, chunks, us, opt.augment.enabled || opt.augment.state_dropout > 0 ? &rng : nullptr, out);
+  assemble(idx, chunks, us, uses_rng(opt.augment) ? &rng : nullptr, out);
   return out;
 }
 

@@ -34,6 +34,9 @@ class ScenarioWriter {
   void add(const Scenario& s);
   void close();
   int64_t count() const;
+  // The root attribute `world_version`: which generator made the scenarios ("1", ...; "recorded" for
+  // converted logs). Not written when empty; readers then report "unversioned".
+  void set_world_version(const std::string& version);
 
  private:
   struct Impl;
@@ -54,6 +57,8 @@ class ScenarioFile {
   ScenarioFile& operator=(const ScenarioFile&) = delete;
 
   const std::string& path() const { return path_; }
+  // The file's world_version attribute, "unversioned" where it has none (files written before it).
+  const std::string& world_version() const { return world_version_; }
   size_t size() const { return ids_.size(); }
   const std::vector<std::string>& ids() const { return ids_; }
   const std::vector<std::string>& types() const { return types_; }
@@ -68,7 +73,7 @@ class ScenarioFile {
 
  private:
   struct Tables;
-  std::string path_;
+  std::string path_, world_version_ = "unversioned";
   std::vector<std::string> ids_, types_, map_names_;
   std::vector<int64_t> num_frames_;
   std::unordered_map<std::string, int64_t> by_id_;

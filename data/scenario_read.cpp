@@ -190,6 +190,7 @@ ScenarioFile::ScenarioFile(const std::string& path) : path_(path) {
   const int64_t version = h5::attr_int(root, "schema_version");
   TDDM_CHECK(version == kScenarioSchemaVersion, path, ": schema_version ", version, ", this build reads ",
              kScenarioSchemaVersion);
+  if (h5::has_attr(root, "world_version")) world_version_ = h5::attr_string(root, "world_version");
   TDDM_CHECK(h5::exists(root, "scenarios"), path, ": group 'scenarios' missing");
   TDDM_CHECK(h5::exists(root, "index"), path, ": group 'index' missing");
   const h5::Group sc = h5::Group::open(root, "scenarios");

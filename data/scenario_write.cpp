@@ -127,6 +127,7 @@ struct ScenarioWriter::Impl {
   std::vector<double> dts, geometry;
   std::vector<uint64_t> seeds;
   std::unordered_set<std::string> seen;
+  std::string world_version;
   bool closed = false;
 
   Impl(const std::string& path, int threads)
@@ -154,6 +155,8 @@ ScenarioWriter::ScenarioWriter(const std::string& path, int threads) : impl_(std
 ScenarioWriter::~ScenarioWriter() = default;
 
 int64_t ScenarioWriter::count() const { return int64_t(impl_->ids.size()); }
+
+void ScenarioWriter::set_world_version(const std::string& version) { impl_->world_version = version; }
 
 void ScenarioWriter::add(const Scenario& s) {
   Impl& w = *impl_;
@@ -210,6 +213,7 @@ void ScenarioWriter::close() {
   h5::set_attr(root, "format", std::string(kScenarioFormat));
   h5::set_attr(root, "schema_version", kScenarioSchemaVersion);
   h5::set_attr(root, "num_scenarios", int64_t(n));
+  if (!w.world_version.empty()) h5::set_attr(root, "world_version", w.world_version);
   w.groups.clear();
   { h5::Group done_sc = std::move(sc), done_ix = std::move(ix); }  // close before the file
   w.file.reset();

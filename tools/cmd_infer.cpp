@@ -102,8 +102,24 @@ struct EvalOptions {
   int jobs = 0;
   int64_t max_samples = 0;
   int64_t every = 1;
+  std::string by = "type";  // rows per scenario type, or per scenario (recorded scenes are all "unlabelled")
   std::vector<std::string> overrides;
 };
+
+// One line per evaluated sample and future step: TDDM's plan beside the expert's (ego frame, metres).
+std::string plans_csv(const std::vector<std::vector<data::Pose>>& plans, const std::vector<std::vector<data::Pose>>& experts,
+                      const std::vector<std::string>& ids, const std::vector<int64_t>& frames, int64_t every) {
+  std::string o = "sample,scenario_id,frame,t,plan_x,plan_y,plan_heading,expert_x,expert_y,expert_heading\n";
+  char buf[256];
+  for (size_t i = 0; i < plans.size(); i += size_t(every))
+    for (int t = 0; t < data::kFuture; ++t) {
+      const data::Pose &p = plans[i][size_t(t)], &e = experts[i][size_t(t)];
+      std::snprintf(buf, sizeof buf, "%zu,%s,%lld,%.1f,%.3f,%.3f,%.4f,%.3f,%.3f,%.4f\n", i, ids[i].c_str(), (long long)frames[i],
+                    0.1 * (t + 1), p.x, p.y, p.heading, e.x, e.y, e.heading);
+      o += buf;
+    }
+  return o;
+}
 
 void run_evaluate(const EvalOptions& o) {
   data::SceneDataset ds(o.scenes);
@@ -115,7 +131,9 @@ void run_evaluate(const EvalOptions& o) {
   // anchor nearest to the expert (what the anchors alone can reach: their coverage of each type).
   constexpr int kRows = 4;
   std::vector<std::array<infer::OpenLoopMetrics, kRows>> per(static_cast<size_t>(n));
-  std::vector<std::string> types(static_cast<size_t>(n));
+  std::vector<std::string> types(static_cast<size_t>(n)), ids(static_cast<size_t>(n));
+  std::vector<int64_t> frames(static_cast<size_t>(n));
+  std::vector<std::vector<data::Pose>> plans(static_cast<size_t>(n)), experts(static_cast<size_t>(n));
   const int64_t evaluated = (n + o.every - 1) / o.every;  // samples 0, every, 2 every, ... below n
   Progress bar(evaluated, "evaluate");
   std::string error;
@@ -148,7 +166,8 @@ void run_evaluate(const EvalOptions& o) {
         per[i][1] = infer::score_plan(cv, s);
         per[i][2] = infer::score_plan(infer::nearest_anchor(anchors, cv), s);
         per[i][3] = infer::score_plan(infer::nearest_anchor(anchors, expert), s);
-        types[i] = s.scenario_type;
+        types[i] = o.by == "scenario" ? s.scenario_id : s.scenario_type;
+        ids[i] = s.scenario_id, frames[i] = s.frame_index, plans[i] = out.plan, experts[i] = expert;
         bar.advance();
       }
     }
@@ -172,6 +191,7 @@ void run_evaluate(const EvalOptions& o) {
     write_text_atomic((fs::path(o.out) / "open_loop.json").string(), j.dump(2) + "\n");
     write_text_atomic((fs::path(o.out) / "open_loop.md").string(),
                       cat("# Open-loop evaluation\n\n`tddm evaluate --model ", o.model, " --scenes ", o.scenes, "`\n\n", md));
+    write_text_atomic((fs::path(o.out) / "plans.csv").string(), plans_csv(plans, experts, ids, frames, o.every));
   }
 }
 
@@ -222,10 +242,11 @@ void add_infer_commands(CLI::App& app) {
   auto* ev = app.add_subcommand("evaluate", "open-loop evaluation (ADE/FDE, miss, collision, off-lane) vs constant velocity");
   ev->add_option("--model", e.model, "model folder")->required();
   ev->add_option("--scenes", e.scenes, "scene-tensor file")->required();
-  ev->add_option("--out", e.out, "folder for open_loop.md / open_loop.json");
+  ev->add_option("--out", e.out, "folder for open_loop.md / open_loop.json / plans.csv (every plan beside the expert)");
   ev->add_option("--jobs", e.jobs, "threads (default: all cores)");
   ev->add_option("--max-samples", e.max_samples, "evaluate the first N samples only");
   ev->add_option("--every", e.every, "evaluate every K-th sample (spread over the file's scenarios)")->check(CLI::PositiveNumber);
+  ev->add_option("--by", e.by, "rows per scenario 'type' (default) or per 'scenario'")->check(CLI::IsMember({"type", "scenario"}));
   ev->add_option("overrides", e.overrides, "infer.key=value sampler overrides");
   ev->callback([] { run_evaluate(e); });
 }

@@ -111,6 +111,7 @@ void run_simulate(const SimulateArgs& a) {
   }
   const sim::Summary summary = sim::summarize(results);
   nlohmann::json extra = {{"scenario_file", a.scenarios},
+                          {"world_version", file.world_version()},
                           {"overrides", a.overrides},
                           {"model", a.model},
                           {"jobs", jobs},
@@ -119,7 +120,8 @@ void run_simulate(const SimulateArgs& a) {
   if (!counters.empty()) extra["planner_counters"] = counters;
   write_results(a.out, results);
   write_text_atomic(a.out + "/summary.json", sim::summary_to_json(summary, a.planner, mode, extra).dump(2) + "\n");
-  const std::string preamble = cat("Scenarios: `", a.scenarios, "` (", results.size(), "), jobs ", jobs, ", ",
+  const std::string preamble = cat("Scenarios: `", a.scenarios, "` (", results.size(), ", world version ",
+                                   file.world_version(), "), jobs ", jobs, ", ",
                                    format_duration(seconds), " wall clock.");
   write_text_atomic(a.out + "/summary.md", sim::summary_to_markdown(summary, a.planner, mode, preamble));
   render_worst(file, results, a, options);
@@ -134,7 +136,7 @@ void run_simulate(const SimulateArgs& a) {
 // ---- tddm split ----
 
 struct SplitArgs {
-  std::string name, out, specs_dir = "experiments/splits";
+  std::string name, out, specs_dir = "experiments/splits", world_version = world::kWorldVersion;
   int jobs = 0;
 };
 
@@ -189,6 +191,7 @@ std::vector<PoolEntry> generate_pool(const SplitSpec& spec, const std::string& p
   std::vector<int64_t> next_k(size_t(n_types), 0);
   std::vector<PoolEntry> entries;
   data::ScenarioWriter writer(pool_path);
+  writer.set_world_version(world::kWorldVersion);
   Progress progress(int64_t(n_types) * spec.pool_per_type, cat("generate ", spec.name));
   for (int round = 0; round < 8; ++round) {
     std::vector<PoolEntry> batch;
@@ -240,6 +243,9 @@ void run_split(const SplitArgs& a) {
   const std::string spec_path = cat(a.specs_dir, "/", a.name, ".json");
   TDDM_CHECK(file_exists(spec_path), "unknown split '", a.name, "': no ", spec_path);
   const SplitSpec spec = read_split_spec(spec_path);
+  TDDM_CHECK(a.world_version == world::kWorldVersion, "split: world version '", a.world_version,
+             "' is not made by this build (it makes version ", world::kWorldVersion,
+             "; check out the commit whose world/generate.h names that version)");
   TDDM_CHECK(spec.name == a.name, spec_path, ": key 'name' is '", spec.name, "', expected '", a.name, "'");
   const int jobs = a.jobs > 0 ? a.jobs : num_threads();
   make_dirs(a.out);
@@ -275,9 +281,16 @@ void run_split(const SplitArgs& a) {
   }
 
   data::ScenarioWriter writer(a.out + "/scenarios.h5");
-  json manifest = {{"name", spec.name},         {"seed", spec.seed},           {"per_type", spec.per_type},
-                   {"pool_per_type", spec.pool_per_type}, {"selection", spec.selection}, {"spec", spec_path},
-                   {"generate_seconds", generate_seconds}, {"evaluate_seconds", evaluate_seconds}};
+  writer.set_world_version(pool_file.world_version());
+  json manifest = {{"world_version", pool_file.world_version()},
+                   {"name", spec.name},
+                   {"seed", spec.seed},
+                   {"per_type", spec.per_type},
+                   {"pool_per_type", spec.pool_per_type},
+                   {"selection", spec.selection},
+                   {"spec", spec_path},
+                   {"generate_seconds", generate_seconds},
+                   {"evaluate_seconds", evaluate_seconds}};
   json scenarios = json::array();
   for (size_t i : keep) {
     writer.add(pool_file.read(i));
@@ -334,6 +347,8 @@ void add_sim_commands(CLI::App& app) {
   split->add_option("--out", split_args.out, "output directory (scenarios.h5, split.json)")->required();
   split->add_option("--jobs", split_args.jobs, "worker threads (0 = all cores)");
   split->add_option("--specs", split_args.specs_dir, "directory of split specs");
+  split->add_option("--world-version", split_args.world_version,
+                    "the world version to build (only the one this build makes; default: it)");
   split->callback([] { run_split(split_args); });
 }
 

@@ -20,7 +20,8 @@ Conversion rules (the quirks are those of ../shared/realdata/README.md):
 - lanes: every LANE_* feature but bike lanes; boundaries from the per-point widths (Waymo) or by
   casting lateral rays to the lane polygon (nuScenes); successors/predecessors from entry/exit lanes,
   else geometrically (end within 1 m of a start, heading within 45 deg); each lane is its own
-  roadblock; speed limits from speed_limit_kmh; Waymo's traffic lights govern their `lane`;
+  roadblock; speed limits from speed_limit_kmh (Waymo; nuScenes' are the conversion's placeholder, so
+  unknown); Waymo's traffic lights govern their `lane`;
 - drivable area: the lane polygons (neither dataset stores drivable-area polygons);
 - route: the lanes the ego's rear axle runs along over the log, in order of first visit;
 - scenario id "<dataset>-<scene id>" (e.g. nuscenes-scene-0061), type "unlabelled".
@@ -231,7 +232,17 @@ def lane_features(scene):
     return dict(sorted(lanes.items()))
 
 
-def convert_lanes(path, scene):
+def posted_limit(feature, dataset):
+    """A lane's posted limit in m/s, 0 when unknown. nuScenes has no speed limits: the 100 km/h that
+    about half of its lanes carry is written by the conversion into the ScenarioNet format, so on
+    nuScenes every limit is unknown (../shared/realdata/README.md)."""
+    if dataset == "nuscenes":
+        return 0.0
+    limit = float(feature.get("speed_limit_kmh", 0) or 0) / 3.6
+    return limit if np.isfinite(limit) and limit > 0 else 0.0
+
+
+def convert_lanes(path, scene, dataset):
     lanes, key_to_id = [], {}
     for key, f in lane_features(scene).items():
         where = f"map_features/{key}"
@@ -253,9 +264,8 @@ def convert_lanes(path, scene):
             left, right = boundaries_from_widths(center, np.zeros((len(center), 2)))
             polygon = np.concatenate([left, right[::-1]])
         key_to_id[key] = len(lanes) + 1
-        limit = float(f.get("speed_limit_kmh", 0) or 0) / 3.6
         lanes.append({"key": key, "id": len(lanes) + 1, "center": center, "left": left, "right": right,
-                      "polygon": polygon, "speed_limit": limit if np.isfinite(limit) and limit > 0 else 0.0,
+                      "polygon": polygon, "speed_limit": posted_limit(f, dataset),
                       "connector": bool(f.get("interpolating", False)), "light": -1, "feature": f})
     link_lanes(lanes, key_to_id)
     return lanes, key_to_id
@@ -363,7 +373,7 @@ def convert_scene(path):
         raise ConvertError(f"{path}: key 'length': {T} frames, fewer than 2 s of history + 8 s of future")
     ego, geo = convert_ego(path, scene, sdc, T, dataset)
     track_ids, track_types, track_states = convert_tracks(path, scene, sdc, T)
-    lanes, key_to_id = convert_lanes(path, scene)
+    lanes, key_to_id = convert_lanes(path, scene, dataset)
     light_ids, light_states, stops = convert_lights_and_stops(path, scene, lanes, key_to_id, T)
     crosswalks = [dedupe(array(path, f, "polygon", f"map_features/{k}", cols=2)[:, :2])
                   for k, f in sorted(scene["map_features"].items()) if isinstance(f, dict) and f.get("type") == "CROSSWALK"]
@@ -468,6 +478,7 @@ def write_scenarios(path, scenarios):
             f.attrs["format"] = np.bytes_("tddm.scenarios")
             f.attrs["schema_version"] = np.int64(1)
             f.attrs["num_scenarios"] = np.int64(len(scenarios))
+            f.attrs["world_version"] = np.bytes_("recorded")  # not generated: no world version applies
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

@@ -26,6 +26,10 @@ json train_defaults() {
         {"augment_min_speed", 2.0},
         {"augment_half_width", {0.0, 0.75, 0.35, 1.0, 0.5, 0.2, 0.1}},
         {"state_dropout", 0.0},
+        {"speed_retime", 0.0},
+        {"speed_retime_factor", {0.0, 1.0}},
+        {"speed_retime_accel", 1.5},
+        {"limit_dropout", 0.0},
         {"scenario_types", json::array()},
         {"val_samples", 512}}},
       {"optimizer",
@@ -174,6 +178,17 @@ TrainConfig train_config_from_json(const json& user, const std::string& src) {
   c.data.augment_options.state_dropout = at<double>(j, "data.state_dropout", src);
   TDDM_CHECK(c.data.augment_options.state_dropout >= 0 && c.data.augment_options.state_dropout <= 1, src,
              ": key 'data.state_dropout' must be in [0, 1]");
+  auto& ao = c.data.augment_options;
+  ao.speed_retime = at<double>(j, "data.speed_retime", src);
+  TDDM_CHECK(ao.speed_retime >= 0 && ao.speed_retime <= 1, src, ": key 'data.speed_retime' must be in [0, 1]");
+  const auto factor = at<std::vector<double>>(j, "data.speed_retime_factor", src);
+  TDDM_CHECK(factor.size() == 2 && factor[0] >= 0 && factor[0] <= factor[1] && factor[1] <= 1, src,
+             ": key 'data.speed_retime_factor' must be [low, high] with 0 <= low <= high <= 1");
+  ao.retime_factor = {factor[0], factor[1]};
+  ao.retime_accel = at<double>(j, "data.speed_retime_accel", src);
+  TDDM_CHECK(ao.retime_accel > 0 && std::isfinite(ao.retime_accel), src, ": key 'data.speed_retime_accel' must be positive");
+  ao.limit_dropout = at<double>(j, "data.limit_dropout", src);
+  TDDM_CHECK(ao.limit_dropout >= 0 && ao.limit_dropout <= 1, src, ": key 'data.limit_dropout' must be in [0, 1]");
   c.data.scenario_types = at<std::vector<std::string>>(j, "data.scenario_types", src);
   c.data.val_samples = at<int>(j, "data.val_samples", src);
 

@@ -116,7 +116,7 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
   vo.files = s.files.val.empty() ? s.files.train : s.files.val;
   vo.workers = 0;
   vo.augment.enabled = false;
-  vo.augment.state_dropout = 0;
+  vo.augment.state_dropout = 0, vo.augment.speed_retime = 0, vo.augment.limit_dropout = 0;
   vo.shuffle = false;
   data::Loader val_loader(vo);
   const int64_t nv = std::min<int64_t>(s.cfg.data.val_samples, val_loader.num_samples());

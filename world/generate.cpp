@@ -248,6 +248,7 @@ class BlockWriter {
  public:
   BlockWriter(const std::string& dir, bool scenes, int threads, GenerateReport& report)
       : scenarios_(dir + "/scenarios.h5"), report_(report) {
+    scenarios_.set_world_version(kWorldVersion);
     if (scenes) {
       data::SceneWriteOptions so;
       so.threads = threads;

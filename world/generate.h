@@ -11,6 +11,11 @@
 
 namespace tddm::world {
 
+// The world's version: every generated scenario file, split and results table records it. Bump it with
+// any change to what the generator makes from a seed (the benchmark splits are rebuilt from seeds, so
+// such a change moves every table measured on them); a build makes only the current version.
+inline constexpr const char* kWorldVersion = "1";
+
 // What one generated scenario looked like (for the summary).
 struct ScenarioStats {
   int type = -1;

@@ -41,6 +41,9 @@ def main():
                "which runs, for each split, `tddm split --name SPLIT --out runs/baselines/splits/SPLIT` and, for\n"
                "each planner and mode, `tddm simulate --planner P --scenarios runs/baselines/splits/SPLIT/scenarios.h5\n"
                "--mode M --out runs/baselines/SPLIT/P-M --jobs 2`, then `experiments/results/baselines_table.py`.\n")
+    versions = sorted({str(r.get("world_version", "unversioned")) for r in runs.values()})
+    out.append(f"World version of the splits: {', '.join(versions)} ('unversioned': runs made before scenario files "
+               "recorded it).\n")
     out.append("## Final scores\n")
     out.append("| planner | " + " | ".join(f"{s} {m.upper()}" for s in SPLITS for m in MODES) + " |")
     out.append("| --- | " + " | ".join("---" for _ in SPLITS for _ in MODES) + " |")

@@ -40,8 +40,20 @@ def runs_of(work, base, split):
     return runs
 
 
+def world_versions(work, base, splits):
+    """The world versions of the scenario files every closed-loop run here read ('unversioned': a run
+    made before scenario files recorded it)."""
+    seen = set()
+    for s in splits:
+        for r in runs_of(work, base, s).values():
+            if r is not None:
+                seen.add(str(r.get("world_version", "unversioned")))
+    return ", ".join(sorted(seen)) or "-"
+
+
 def overview(work, base, splits):
-    out = ["## Closed-loop score (CLS, 0-100) with 95 % bootstrap intervals over scenarios\n",
+    out = [f"World version of the splits: {world_versions(work, base, splits)}.\n",
+           "## Closed-loop score (CLS, 0-100) with 95 % bootstrap intervals over scenarios\n",
            "| planner | " + " | ".join(f"{s} {m}" for s in splits for m in ("NR", "R")) + " |",
            "| --- | " + " | ".join("---" for _ in splits for _ in "ab") + " |"]
     for p in BASELINES + ["tddm"]:

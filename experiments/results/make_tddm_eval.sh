@@ -48,8 +48,9 @@ if [ -f "$VAL" ]; then
 fi
 REAL=../shared/realdata/scenarionet
 if [ -d "$REAL" ]; then
-  [ -f "$WORK/../realdata/scenes.h5" ] || "$PY" tools/convert_scenarionet.py --in "$REAL" --out "$WORK/../realdata"
-  "$TDDM" evaluate --model "$MODEL" --scenes "$WORK/../realdata/scenes.h5" --jobs "$JOBS" --out "$WORK/open_loop_real" > /dev/null
+  REALDIR=runs/realdata/$(sha256sum tools/convert_scenarionet.py | cut -c1-12)  # a changed converter converts anew
+  [ -f "$REALDIR/scenes.h5" ] || "$PY" tools/convert_scenarionet.py --in "$REAL" --out "$REALDIR" --tddm "$TDDM"
+  "$TDDM" evaluate --model "$MODEL" --scenes "$REALDIR/scenes.h5" --jobs "$JOBS" --out "$WORK/open_loop_real" > /dev/null
 fi
 
 mkdir -p "$(dirname "$OUT")"

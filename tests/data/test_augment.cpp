@@ -135,3 +135,84 @@ TEST(Augment, PerturbedStateAndFrame) {
     EXPECT_NEAR(step, 1.0, 0.2) << k;
   }
 }
+
+namespace {
+
+// An ego at 10 m/s on a quarter circle of radius 40 m (left turn): pose k at arc 10 t.
+SceneSample arc_sample() {
+  SceneSample s = SceneSample::zeros();
+  s.ego_current_state = {0, 0, 1, 0, 10, 0, 0, 2.5f, 0.07f, 0.25f};
+  for (int k = 0; k < kFuture; ++k) {
+    const double a = 10.0 * 0.1 * (k + 1) / 40.0;  // angle along the circle
+    s.ego_agent_future[3 * k] = float(40 * std::sin(a));
+    s.ego_agent_future[3 * k + 1] = float(40 * (1 - std::cos(a)));
+    s.ego_agent_future[3 * k + 2] = float(std::remainder(a, 2 * M_PI));
+  }
+  return s;
+}
+
+double arc_of(const float* p) { return 40 * std::atan2(p[0], 40 - p[1]); }
+
+}  // namespace
+
+TEST(Augment, RetimeKeepsThePathStartsSlowerAndNeverLeads) {
+  SceneSample s = arc_sample();
+  const SceneSample before = s;
+  retime_speed_by(s, 0.4, 1.5);  // 10 -> 4 m/s; the 6 m/s gap closes over 4 s
+  EXPECT_NEAR(s.ego_current_state[4], 4.0, 1e-5);
+  EXPECT_NEAR(s.ego_current_state[6], 1.5, 1e-5);                // the gap's closing rate
+  EXPECT_NEAR(s.ego_current_state[7], 2.5 * 0.16, 1e-5);         // v^2 / R at the new speed
+  EXPECT_NEAR(s.ego_current_state[8], before.ego_current_state[8], 1e-7);  // same curvature
+  double prev = 0;
+  for (int k = 0; k < kFuture; ++k) {
+    const float* p = &s.ego_agent_future[3 * k];
+    EXPECT_NEAR(std::hypot(p[0], 40 - p[1]), 40.0, 0.05) << k;   // on the expert's path
+    const double arc = arc_of(p), t = 0.1 * (k + 1);
+    EXPECT_LE(arc, 10 * t + 1e-3) << k;                            // never ahead of the expert
+    EXPECT_GE(arc, prev - 1e-6) << k;                              // never backwards
+    EXPECT_NEAR(p[2], arc / 40.0, 0.01) << k;                      // heading along the path
+    prev = arc;
+  }
+  // Speeds: 4 m/s at the start, 4 + 1.5 t while the gap closes, the expert's 10 m/s after 4 s.
+  EXPECT_NEAR(arc_of(&s.ego_agent_future[0]), 0.1 * 4.075, 0.01);
+  EXPECT_NEAR(arc_of(&s.ego_agent_future[3 * 39]), 4 * 4 + 0.75 * 16, 0.05);
+  EXPECT_NEAR(arc_of(&s.ego_agent_future[3 * 79]) - arc_of(&s.ego_agent_future[3 * 39]), 40.0, 0.05);
+  // Factor 1 changes nothing.
+  SceneSample same = before;
+  retime_speed_by(same, 1.0, 1.5);
+  for (size_t i = 0; i < same.ego_agent_future.size(); ++i) EXPECT_NEAR(same.ego_agent_future[i], before.ego_agent_future[i], 1e-4);
+}
+
+TEST(Augment, RetimeAndLimitDropoutDrawOnlyWhenOn) {
+  AugmentOptions opt;
+  SceneSample s = arc_sample();
+  s.lanes_speed_limit[3] = 12, s.lanes_has_speed_limit[3] = 1;
+  s.route_lanes_speed_limit[0] = 12, s.route_lanes_has_speed_limit[0] = 1;
+  const SceneSample before = s;
+  Rng a(9), b(9);
+  EXPECT_FALSE(retime_speed(s, opt, a));
+  EXPECT_FALSE(drop_speed_limits(s, opt, a));
+  EXPECT_EQ(a.next_u64(), b.next_u64());
+  EXPECT_EQ(s.ego_agent_future, before.ego_agent_future);
+  opt.limit_dropout = 1;
+  EXPECT_TRUE(drop_speed_limits(s, opt, a));
+  EXPECT_EQ(s.lanes_speed_limit[3], 0.0f);
+  EXPECT_EQ(s.lanes_has_speed_limit[3], 0);
+  EXPECT_EQ(s.route_lanes_speed_limit[0], 0.0f);
+  EXPECT_EQ(s.route_lanes_has_speed_limit[0], 0);
+  EXPECT_EQ(s.lanes, before.lanes);
+  EXPECT_EQ(s.ego_current_state, before.ego_current_state);
+  // Re-timing applies to about its share of the moving samples, never to a slow ego.
+  opt.speed_retime = 0.5;
+  int retimed = 0;
+  for (int i = 0; i < 2000; ++i) {
+    SceneSample t = before;
+    retimed += retime_speed(t, opt, a);
+    EXPECT_LE(t.ego_current_state[4], 10.0f);
+  }
+  EXPECT_NEAR(retimed / 2000.0, 0.5, 0.04);
+  SceneSample slow = before;
+  slow.ego_current_state[4] = 1.0f;
+  opt.speed_retime = 1;
+  EXPECT_FALSE(retime_speed(slow, opt, a));
+}

@@ -148,6 +148,20 @@ def check_lanes(scene, out, rows):
             check(np.all(lanes[k, -1, 2:4] == 0), f"{scene['id']}: lane slot {k}: the last point's dx, dy must be 0")
 
 
+def check_limits(scene, out, rows):
+    """nuScenes has no speed limits (its 100 km/h is the format conversion's placeholder): every lane
+    is 'unknown'. Waymo's posted limits come through in m/s."""
+    has = out["lanes_has_speed_limit"][rows]
+    limits = out["lanes_speed_limit"][rows]
+    if scene["metadata"]["dataset"] == "nuscenes":
+        check(not has.any() and not limits.any(), f"{scene['id']}: nuScenes lanes must carry no speed limit")
+    else:
+        posted = {round(float(f["speed_limit_kmh"]) / 3.6, 3) for f in scene["map_features"].values()
+                  if isinstance(f, dict) and float(f.get("speed_limit_kmh", 0) or 0) > 0}
+        seen = {round(float(v), 3) for v in limits[has > 0]}
+        check(has.any() and seen <= posted, f"{scene['id']}: limits {sorted(seen)} not among the posted {sorted(posted)}")
+
+
 def real_scenes(realdata, tddm):
     if not os.path.isdir(realdata):
         print(f"skipped: {realdata} absent")
@@ -171,6 +185,7 @@ def real_scenes(realdata, tddm):
                 check_future(scene, out, picks)
                 check_neighbours(scene, out, picks)
                 check_lanes(scene, out, picks[:2])
+                check_limits(scene, out, rows)
                 print(f"ok: {scene['id']}: {len(rows)} samples")
     return 0
 

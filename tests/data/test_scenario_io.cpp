@@ -161,6 +161,19 @@ TEST_F(ScenarioIo, RoundTripsEveryField) {
   expect_same(scenarios_[2], all[2]);
 }
 
+TEST_F(ScenarioIo, WorldVersionIsRecordedAndDefaultsToUnversioned) {
+  EXPECT_EQ(ScenarioFile(path_).world_version(), "unversioned");  // written without one
+  const std::string versioned = path_ + ".v.h5";
+  {
+    ScenarioWriter w(versioned);
+    w.set_world_version("7");
+    w.add(scenarios_[0]);
+    w.close();
+  }
+  EXPECT_EQ(ScenarioFile(versioned).world_version(), "7");
+  std::filesystem::remove(versioned);
+}
+
 TEST_F(ScenarioIo, ConcurrentReadsAgree) {
   ScenarioFile file(path_);
   std::vector<Scenario> got(8);

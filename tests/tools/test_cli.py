@@ -48,6 +48,8 @@ expect_error(["train", "--config", write("t2.json", {"data": {"train": ["/nonexi
              "/nonexistent", "missing data file")
 out = os.path.join(TMP, "exported")
 expect_error(["export", "--checkpoint", "/nonexistent/run", "--out", out], "/nonexistent/run", "missing run folder")
+expect_error(["split", "--name", "val14", "--out", os.path.join(TMP, "v"), "--world-version", "0"], "world version '0'",
+             "a world version this build does not make")
 if os.path.exists(out):
     failures.append("export left a folder behind")
 

@@ -99,6 +99,7 @@ TEST(Generate, DatasetDoesNotDependOnTheThreadCount) {
     dirs.push_back(opt.out_dir);
   }
   data::ScenarioFile a(dirs[0] + "/scenarios.h5"), b(dirs[1] + "/scenarios.h5");
+  EXPECT_EQ(a.world_version(), kWorldVersion);  // every generated file says which world made it
   ASSERT_EQ(a.size(), b.size());
   EXPECT_EQ(a.ids(), b.ids());
   for (size_t i = 0; i < a.size(); ++i) EXPECT_TRUE(same_ego(a.read(i), b.read(i))) << a.ids()[i];
