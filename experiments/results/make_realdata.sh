@@ -32,7 +32,7 @@ mkdir -p "$FIG"
     --out "$FIG" --prefix held_ > "$WORK/compare_held.md"
 }
 for model in "$@"; do
-  name=$(basename "$model")
+  name=$(echo "${model%/}" | tr / _)  # the path, so that two folders named "model" stay apart
   "$TDDM" evaluate --model "$model" --scenes "$WORK/scenes.h5" --by scenario --jobs 2 --out "$WORK/open_loop/$name" > /dev/null
 done
 for mode in nr r; do

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""experiments/results/realdata.md from make_realdata.sh's outputs.
+"""experiments/results/realdata.md from make_realdata.sh's outputs (and realdata_notes.md, the findings).
 
     realdata_table.py WORK CHOSEN HELD MODEL_DIR [MODEL_DIR ...]
 
@@ -32,7 +32,7 @@ def open_loop_section(work, models, chosen, held):
     head = "| model | planner | scenes | samples | ADE 2s | ADE 8s | collision | off-lane |"
     out += [head, "|" + "---|" * 8]
     for model in models:
-        name = os.path.basename(model.rstrip("/"))
+        name = model.rstrip("/").replace("/", "_")
         j = json.load(open(os.path.join(work, "open_loop", name, "open_loop.json")))
         scenes = sorted(k for k in j["tddm"] if k != "all")
         groups = [(s, [s]) for s in scenes] + [("chosen 4", chosen), ("held-out 3", held), ("all 7", scenes)]
@@ -43,7 +43,7 @@ def open_loop_section(work, models, chosen, held):
             for label, ids in groups:
                 n = sum(rows[i]["samples"] for i in ids if i in rows)
                 vals = [pooled(rows, ids, k) for k in ("ade_2s", "ade_8s", "collision_rate", "off_lane_rate")]
-                out.append(f"| {name if planner == 'tddm' else '-'} | {planner} | {label} | {n} | "
+                out.append(f"| {'`' + model + '`' if planner == 'tddm' else '-'} | {planner} | {label} | {n} | "
                            + " | ".join(f"{v:.3f}" for v in vals) + " |")
     return out
 
@@ -84,6 +84,9 @@ def main():
           "The 7 recorded scenes of `../shared/realdata` (6 nuScenes, 1 Waymo; never training data) converted by "
           "`tools/convert_scenarionet.py`; generated = the world recipe's validation scenes "
           "(`cache/world/world-201-140/scenes.h5`, the first 3000 evenly spaced samples).", ""]
+    notes = os.path.join(os.path.dirname(os.path.abspath(__file__)), "realdata_notes.md")
+    if os.path.exists(notes):  # the hand-written findings: kept apart so that regenerating keeps them
+        md += read(notes).rstrip().splitlines() + [""]
     md += ["## The scene tensors, feature by feature", "",
            "Median [5 %, 95 %] per feature; histograms side by side: "
            "[lanes](realdata/lanes.svg), [limits and lights](realdata/limits_lights.svg), [route](realdata/route.svg), "
