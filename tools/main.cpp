@@ -24,7 +24,12 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    // A bad command line is bad input like any other: one line naming the option, exit 1.
+    const auto parsed = app.get_subcommands();  // the subcommand the error belongs to, if any was recognized
+    const std::string sub = parsed.empty() ? "" : tddm::cat(parsed.front()->get_name(), " ");
+    std::fprintf(stderr, "tddm: error: %s (see tddm %s--help)\n", e.what(), sub.c_str());
+    return 1;
   } catch (const tddm::Error& e) {
     std::fprintf(stderr, "tddm: error: %s\n", e.what());
     return 1;

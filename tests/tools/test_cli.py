@@ -104,6 +104,20 @@ if "resume" not in failures and "SIGINT" not in failures:
                   'data.train=["%s"]' % scenes, "data.generate.val_scenarios=0", "model.hidden=24", "steps=5"],
                  "hidden", "--init with another model width")
     expect_error(["train", "--resume", run_dir, "--init", model_dir], "--init", "--init together with --resume")
+    # Open loop per scenario, and every plan beside the expert in plans.csv (one row per sample and step).
+    ev = os.path.join(TMP, "eval")
+    r = run("evaluate", "--model", model_dir, "--scenes", scenes, "--by", "scenario", "--every", "5", "--out", ev)
+    rows = json.load(open(os.path.join(ev, "open_loop.json")))["tddm"] if r.returncode == 0 else {}
+    with open(os.path.join(ev, "plans.csv")) if r.returncode == 0 else open(os.devnull) as f:
+        lines = f.read().splitlines()
+    ids = {l.split(",")[1] for l in lines[1:]}
+    per = {k: v["samples"] for k, v in rows.items() if k != "all"}
+    ok = (r.returncode == 0 and per and set(per) == ids and sum(per.values()) == rows["all"]["samples"]
+          and len(lines) == 1 + 80 * rows["all"]["samples"] and lines[0].startswith("sample,scenario_id,frame,t,plan_x"))
+    print("%s evaluate --by scenario writes per-scenario rows and plans.csv" % ("ok  " if ok else "FAIL"))
+    if not ok:
+        failures.append("evaluate --by scenario")
+    expect_error(["evaluate", "--model", model_dir, "--scenes", scenes, "--by", "town"], "--by", "evaluate --by an unknown grouping")
     expect_error(["train", "--config", "configs/train/tiny.json", "--init", "/nonexistent/model", "--out",
                   os.path.join(TMP, "tuned3"), 'data.train=["%s"]' % scenes, "steps=5"], "/nonexistent/model",
                  "--init from a folder that does not exist")
