@@ -131,10 +131,11 @@ void retime_speed_by(SceneSample& s, double factor, double accel) {
     v_prev = v;
     while (seg < kFuture && arc[seg] < s_new) ++seg;  // s_new in (arc[seg - 1], arc[seg]]
     const double len = arc[seg] - arc[seg - 1], u = len > 1e-9 ? (s_new - arc[seg - 1]) / len : 1.0;
-    const double ax = seg > 1 ? f[3 * (seg - 2)] : 0.0, ay = seg > 1 ? f[3 * (seg - 2) + 1] : 0.0;
-    const float* b = f + 3 * (seg - 1);
-    out[size_t(3 * (k - 1))] = float(ax + u * (b[0] - ax));
-    out[size_t(3 * (k - 1) + 1)] = float(ay + u * (b[1] - ay));
+    // Between the segment's start (the origin or pose seg - 2) and its end (pose seg - 1).
+    const double x0 = seg > 1 ? f[3 * (seg - 2)] : 0.0, y0 = seg > 1 ? f[3 * (seg - 2) + 1] : 0.0;
+    const float* end = f + 3 * (seg - 1);
+    out[size_t(3 * (k - 1))] = float(x0 + u * (end[0] - x0));
+    out[size_t(3 * (k - 1) + 1)] = float(y0 + u * (end[1] - y0));
     out[size_t(3 * (k - 1) + 2)] = float(wrap_angle(heading[seg - 1] + u * (heading[seg] - heading[seg - 1])));
   }
   std::copy(out.begin(), out.end(), f);
