@@ -149,7 +149,7 @@ void retime_speed_by(SceneSample& s, double factor, double accel) {
 bool retime_speed(SceneSample& s, const AugmentOptions& opt, Rng& rng) {
   if (opt.speed_retime <= 0) return false;
   const double u = rng.uniform(), factor = rng.uniform(opt.retime_factor[0], opt.retime_factor[1]);
-  if (u >= opt.speed_retime || s.ego_current_state[4] < opt.min_speed) return false;
+  if (u >= opt.speed_retime || s.ego_current_state[4] < opt.retime_min_speed) return false;
   retime_speed_by(s, factor, opt.retime_accel);
   return true;
 }

@@ -25,7 +25,7 @@ struct AugmentOptions {
   // steering, yaw rate) are zeroed, so a model with the ego-state token cannot lean on them alone
   // (the copy-the-past shortcut). Independent of `enabled`; 0 = off (and no draw).
   double state_dropout = 0.0;
-  // Speed re-timing: the probability that a training sample (ego vx >= min_speed) starts slower than
+  // Speed re-timing: the probability that a training sample (ego vx >= retime_min_speed) starts slower than
   // its expert, at vx times a factor drawn from retime_factor, and follows the expert's path with the
   // expert's speed profile plus a gap that closes at retime_accel m/s^2. In the generated world the
   // expert's speed is nearly a function of the scene (limits, traffic), so without it a model learns
@@ -33,6 +33,7 @@ struct AugmentOptions {
   double speed_retime = 0.0;
   std::array<double, 2> retime_factor = {0.0, 1.0};
   double retime_accel = 1.5;
+  double retime_min_speed = 2.0;  // m/s on the current vx: slower samples are not re-timed
   // Speed-limit dropout: the probability that a training sample's limits (lanes and route lanes) are
   // all unknown (0, has_speed_limit 0), as on recorded data without posted limits. 0 = off (no draw).
   double limit_dropout = 0.0;

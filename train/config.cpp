@@ -29,6 +29,7 @@ json train_defaults() {
         {"speed_retime", 0.0},
         {"speed_retime_factor", {0.0, 1.0}},
         {"speed_retime_accel", 1.5},
+        {"speed_retime_min_speed", 2.0},
         {"limit_dropout", 0.0},
         {"scenario_types", json::array()},
         {"val_samples", 512}}},
@@ -187,6 +188,9 @@ TrainConfig train_config_from_json(const json& user, const std::string& src) {
   ao.retime_factor = {factor[0], factor[1]};
   ao.retime_accel = at<double>(j, "data.speed_retime_accel", src);
   TDDM_CHECK(ao.retime_accel > 0 && std::isfinite(ao.retime_accel), src, ": key 'data.speed_retime_accel' must be positive");
+  ao.retime_min_speed = at<double>(j, "data.speed_retime_min_speed", src);
+  TDDM_CHECK(ao.retime_min_speed >= 0 && std::isfinite(ao.retime_min_speed), src,
+             ": key 'data.speed_retime_min_speed' must be >= 0");
   ao.limit_dropout = at<double>(j, "data.limit_dropout", src);
   TDDM_CHECK(ao.limit_dropout >= 0 && ao.limit_dropout <= 1, src, ": key 'data.limit_dropout' must be in [0, 1]");
   c.data.scenario_types = at<std::vector<std::string>>(j, "data.scenario_types", src);

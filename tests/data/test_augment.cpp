@@ -215,4 +215,7 @@ TEST(Augment, RetimeAndLimitDropoutDrawOnlyWhenOn) {
   slow.ego_current_state[4] = 1.0f;
   opt.speed_retime = 1;
   EXPECT_FALSE(retime_speed(slow, opt, a));
+  opt.retime_min_speed = 0.5;  // its own threshold, not augment_min_speed's
+  EXPECT_TRUE(retime_speed(slow, opt, a));
+  EXPECT_LE(slow.ego_current_state[4], 1.0f);
 }
