@@ -166,7 +166,7 @@ void run_evaluate(const EvalOptions& o) {
         per[i][1] = infer::score_plan(cv, s);
         per[i][2] = infer::score_plan(infer::nearest_anchor(anchors, cv), s);
         per[i][3] = infer::score_plan(infer::nearest_anchor(anchors, expert), s);
-        types[i] = o.by == "scenario" ? s.scenario_id : s.scenario_type;
+        types[i] = s.scenario_type;
         ids[i] = s.scenario_id, frames[i] = s.frame_index, plans[i] = out.plan, experts[i] = expert;
         bar.advance();
       }
@@ -179,7 +179,7 @@ void run_evaluate(const EvalOptions& o) {
   for (int64_t i = 0; i < n; i += o.every)
     for (int k = 0; k < kRows; ++k) {
       table.rows[names[k]]["all"].add(per[i][k]);
-      table.rows[names[k]][types[i]].add(per[i][k]);
+      table.rows[names[k]][o.by == "scenario" ? ids[i] : types[i]].add(per[i][k]);
     }
   const std::string md = table.markdown();
   std::printf("open-loop evaluation of %s on %lld samples of %s\n%s", o.model.c_str(), (long long)evaluated, o.scenes.c_str(),

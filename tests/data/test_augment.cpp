@@ -9,6 +9,17 @@ using namespace tddm::data;
 
 namespace {
 
+// The share of n fresh copies of `before` that `apply` (copy -> whether it acted) acts on.
+template <class F>
+double share_applied(const SceneSample& before, int n, F apply) {
+  int applied = 0;
+  for (int i = 0; i < n; ++i) {
+    SceneSample t = before;
+    applied += apply(t);
+  }
+  return applied / double(n);
+}
+
 // An ego at vx (m/s) with acceleration ax whose logged future is x = vx t + ax t^2 / 2 on y = 0.
 SceneSample straight_sample(float vx, float ax) {
   SceneSample s = SceneSample::zeros();
@@ -81,12 +92,7 @@ TEST(Augment, StateDropoutZeroesTheKinematicsOnly) {
   EXPECT_EQ(s.ego_agent_future, before.ego_agent_future);
   // In between: about that share of the samples.
   opt.state_dropout = 0.3;
-  int dropped = 0;
-  for (int i = 0; i < 2000; ++i) {
-    SceneSample t = before;
-    dropped += drop_ego_state(t, opt, a);
-  }
-  EXPECT_NEAR(dropped / 2000.0, 0.3, 0.04);
+  EXPECT_NEAR(share_applied(before, 2000, [&](SceneSample& t) { return drop_ego_state(t, opt, a); }), 0.3, 0.04);
 }
 
 TEST(Augment, QuinticReproducesPolynomialMotionExactly) {
@@ -204,13 +210,12 @@ TEST(Augment, RetimeAndLimitDropoutDrawOnlyWhenOn) {
   EXPECT_EQ(s.ego_current_state, before.ego_current_state);
   // Re-timing applies to about its share of the moving samples, never to a slow ego.
   opt.speed_retime = 0.5;
-  int retimed = 0;
-  for (int i = 0; i < 2000; ++i) {
-    SceneSample t = before;
-    retimed += retime_speed(t, opt, a);
+  const double retimed = share_applied(before, 2000, [&](SceneSample& t) {
+    const bool did = retime_speed(t, opt, a);
     EXPECT_LE(t.ego_current_state[4], 10.0f);
-  }
-  EXPECT_NEAR(retimed / 2000.0, 0.5, 0.04);
+    return did;
+  });
+  EXPECT_NEAR(retimed, 0.5, 0.04);
   SceneSample slow = before;
   slow.ego_current_state[4] = 1.0f;
   opt.speed_retime = 1;
