@@ -19,6 +19,8 @@ add_library(tddm_data STATIC
   loader.cpp
   anchors.cpp
 )
-target_link_libraries(tddm_data PUBLIC tddm_autograd tddm_util)
+# k-means (anchors.cpp) runs its distance matmul on the engine: a private edge, so sim and world,
+# which link data, do not get the engine.
+target_link_libraries(tddm_data PUBLIC tddm_util PRIVATE tddm_autograd)
 find_package(ZLIB REQUIRED)
 target_link_libraries(tddm_data PRIVATE ZLIB::ZLIB)

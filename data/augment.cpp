@@ -167,4 +167,12 @@ bool drop_ego_state(SceneSample& s, const AugmentOptions& opt, Rng& rng) {
   return true;
 }
 
+bool hide_slow_ego_state(SceneSample& s, double min_speed) {
+  if (min_speed <= 0) return false;
+  const double vx = s.ego_current_state[4], vy = s.ego_current_state[5];
+  if (vx * vx + vy * vy >= min_speed * min_speed) return false;
+  std::fill(s.ego_current_state.begin() + 4, s.ego_current_state.begin() + 10, 0.0f);
+  return true;
+}
+
 }  // namespace tddm::data

@@ -56,6 +56,17 @@ void reexpress(SceneSample& s, double x, double y, double heading);
 // state_dropout > 0, none otherwise (so runs without it keep their random streams). Returns whether it did.
 bool drop_ego_state(SceneSample& s, const AugmentOptions& opt, Rng& rng);
 
+// What a model may see of every sample, in training and in inference alike (unlike the random
+// augmentations above): part of the model's configuration (nn ModelConfig::input_rules()).
+struct InputRules {
+  // Below this speed (m/s) the ego's kinematics ego_current_state[4..9] are zeroed, as state dropout
+  // zeroes them: slow and standing look alike, so the plan cannot copy a creep. 0: never.
+  double ego_state_min_speed = 0.0;
+};
+
+// Applies rules.ego_state_min_speed to s; returns whether it hid the state.
+bool hide_slow_ego_state(SceneSample& s, double min_speed);
+
 // Speed re-timing (see AugmentOptions::speed_retime): the new future keeps the expert's poses' path
 // (every point on the polyline origin -> future poses) and never runs ahead of the expert along it.
 // Draws twice when speed_retime > 0, never otherwise. Returns whether it re-timed.

@@ -3,6 +3,7 @@
 
 #include <cstring>
 
+#include "data/augment.h"
 #include "util/error.h"
 
 namespace tddm::data {
@@ -48,8 +49,10 @@ SceneBatch empty_batch(int size) {
   return b;
 }
 
-void put_sample(SceneBatch& b, int slot, SceneSample& s, const NormStats& stats, int64_t index, bool augmented) {
+void put_sample(SceneBatch& b, int slot, SceneSample& s, const NormStats& stats, int64_t index, bool augmented,
+                const InputRules& rules) {
   TDDM_CHECK(slot >= 0 && slot < b.size, "put_sample: slot ", slot, " outside a batch of ", b.size);
+  hide_slow_ego_state(s, rules.ego_state_min_speed);
   // Raw future first: the metrics want metres, the target wants TDDM's normalization of the same poses.
   std::memcpy(&b.ego_agent_future[size_t(slot) * kFuture * 3], s.ego_agent_future.data(), sizeof(float) * kFuture * 3);
   stats.normalize_trajectory(s.ego_agent_future.data(), kFuture, &b.ego_future_traj[size_t(slot) * kFuture * 4]);

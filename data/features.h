@@ -1,9 +1,9 @@
-// The feature builder: one function from a world snapshot to the scene tensors of spec section 1.
+// The feature builder: one function from a world snapshot to the scene tensors of docs/scene-tensors.md.
 // The dataset exporter (`tddm scenes`) feeds it snapshots taken from logs and the simulator feeds it
 // its live state every step: the same code, so training and closed loop see identical inputs.
 //
 // Frame: the ego's rear axle now, x forward, y left. Agents are at their box centres.
-// Selection (Diffusion Planner's rules, spec section 1 / appendix A.1):
+// Selection (Diffusion Planner's rules; docs/scene-tensors.md):
 // - neighbours: dynamic agents valid now, nearest first by distance from the ego's rear axle to the
 //   box centre; at most max_ped_bike pedestrians + bicycles unless vehicles leave slots free; 32 slots.
 //   Missing past frames take the nearest later observed state (forward padding).

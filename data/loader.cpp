@@ -217,7 +217,7 @@ void Loader::Impl::assemble(const std::vector<int64_t>& idx, const std::vector<s
     const bool augmented = rng ? perturb_state(s, opt.augment, *rng) : false;
     if (rng) drop_speed_limits(s, opt.augment, *rng);
     if (rng) drop_ego_state(s, opt.augment, *rng);  // after the perturbation, which reads vx
-    put_sample(out, int(j), s, opt.stats, idx[j], augmented);
+    put_sample(out, int(j), s, opt.stats, idx[j], augmented, opt.input_rules);
   }
 }
 
@@ -392,7 +392,7 @@ SceneBatch Loader::get(const std::vector<int64_t>& indices) const {
     const std::pair<int, int64_t> fc{f, m.files[f]->chunk_of(local)};
     const size_t c = size_t(std::find(seen.begin(), seen.end(), fc) - seen.begin());
     SceneSample s = m.files[f]->sample_from(*chunks[c], local);
-    put_sample(out, int(j), s, m.opt.stats, indices[j], false);
+    put_sample(out, int(j), s, m.opt.stats, indices[j], false, m.opt.input_rules);
   }
   return out;
 }

@@ -62,6 +62,7 @@ struct LoaderOptions {
   AugmentOptions augment;                   // augment.enabled switches it on
   uint64_t augment_seed = 1;
   NormStats stats = NormStats::diffusion_planner();
+  InputRules input_rules;                   // the model's (nn ModelConfig::input_rules())
   ChunkReadMode read_mode = ChunkReadMode::Raw;
 };
 

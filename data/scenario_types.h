@@ -1,4 +1,4 @@
-// nuPlan's 14 scenario types (spec section 6 / appendix B), in the order used for tables.
+// nuPlan's 14 scenario types (docs/simulation.md), in the order used for tables.
 #pragma once
 #include <array>
 #include <string>

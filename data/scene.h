@@ -1,4 +1,4 @@
-// Scene tensors of one sample (spec section 1): the model's inputs and the ground-truth future,
+// Scene tensors of one sample (docs/scene-tensors.md): the model's inputs and the ground-truth future,
 // in the ego's frame at its rear axle, raw units. Shapes are fixed; padding rows are all zero.
 #pragma once
 #include <array>

@@ -1,4 +1,4 @@
-// Scene-tensor datasets: one HDF5 file per split, one dataset per key of spec section 1 with a leading
+// Scene-tensor datasets: one HDF5 file per split, one dataset per key of docs/scene-tensors.md with a leading
 // sample axis, raw units, float32 (bools uint8), chunked by samples and compressed. Per sample also
 // `scenario_id`, `scenario_type` (strings) and `frame_index` (int64). Layout: docs/scene-tensors.md.
 //

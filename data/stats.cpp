@@ -6,6 +6,7 @@
 #include "data/scene_dataset.h"
 #include "util/error.h"
 #include "util/files.h"
+#include "util/parallel.h"
 
 namespace tddm::data {
 
@@ -265,17 +266,7 @@ NormStats compute_stats(const std::vector<std::string>& files, int64_t max_sampl
     if (limit <= 0) break;
     const int64_t chunks = (limit + d.chunk_samples() - 1) / d.chunk_samples();
     std::vector<ChunkMoments> parts(static_cast<size_t>(chunks));
-    std::string error;
-#pragma omp parallel for schedule(dynamic, 1)
-    for (int64_t c = 0; c < chunks; ++c) {
-      try {
-        parts[size_t(c)] = chunk_moments(d, c, limit);
-      } catch (const std::exception& e) {
-#pragma omp critical
-        if (error.empty()) error = e.what();
-      }
-    }
-    if (!error.empty()) fail(error);
+    parallel_for_ordered(chunks, 0, [&](int64_t c) { parts[size_t(c)] = chunk_moments(d, c, limit); });
     for (const ChunkMoments& p : parts)
       for (size_t k = 0; k < total.size(); ++k) total[k].add(p[k]);
     samples += limit;

@@ -1,4 +1,4 @@
-// Normalization statistics (spec section 1): per input key a mean and a std per column of the last
+// Normalization statistics (docs/scene-tensors.md): per input key a mean and a std per column of the last
 // axis, and the trajectory statistics (x, y, cos h, sin h) of TDDM's rule: x z-scored, y divided by
 // the same std as x (mean 0), cos and sin as they are. The JSON schema is in docs/scene-tensors.md.
 //

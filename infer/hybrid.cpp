@@ -13,9 +13,9 @@ namespace {
 
 // The sampler's overrides (infer.*) and the rest; the number of anchors kept is the hybrid's key.
 void split_overrides(const std::vector<std::string>& all, std::vector<std::string>& sampler, std::vector<std::string>& own) {
-  for (const auto& o : all) (o.rfind("infer.", 0) == 0 ? sampler : own).push_back(o);
+  for (const auto& o : all) (o.rfind("inference.", 0) == 0 ? sampler : own).push_back(o);
   for (const auto& o : sampler)
-    TDDM_CHECK(o.rfind("infer.keep=", 0) != 0, "planner 'tddm-hybrid': infer.keep is set by the key 'anchors'");
+    TDDM_CHECK(o.rfind("inference.keep=", 0) != 0, "planner 'tddm-hybrid': inference.keep is set by the key 'anchors'");
 }
 
 }  // namespace
@@ -56,7 +56,7 @@ HybridPlanner::HybridPlanner(const std::string& dir, const std::vector<std::stri
   std::vector<std::string> sampler, own;
   split_overrides(overrides, sampler, own);
   p_ = HybridParams::from_json(sim::planner_config(HybridParams::defaults(), own, "tddm-hybrid"));
-  sampler.push_back("infer.keep=" + std::to_string(p_.anchors));
+  sampler.push_back("inference.keep=" + std::to_string(p_.anchors));
   model_ = std::make_unique<TddmPlanner>(dir, sampler);
   scorer_ = sim::PdmClosedPlanner(p_.pdm);
 }
@@ -92,7 +92,7 @@ sim::Trajectory HybridPlanner::plan(const data::WorldSnapshot& snapshot) {
   const sim::PdmProposal* picked =
       chosen >= 0 && !scorer_.proposals().empty() ? &scorer_.proposals()[size_t(chosen)] : nullptr;
   // Calls whose choice fails the comfort check on its own roll-out (with the ego's recent past).
-  if (picked && picked->metric[5] == 0) counters_["uncomfortable_chosen"] += 1;
+  if (picked && picked->metric.comfort == 0) counters_["uncomfortable_chosen"] += 1;
   if (scorer_.braked()) counters_["braked"] += 1;
   else if (chosen < 0) counters_["stopped"] += 1;
   else if (!picked || picked->source >= 0) {

@@ -22,13 +22,14 @@ ModelFolder load_model_folder(const std::string& dir, const std::vector<std::str
   TDDM_CHECK(version.is_number_integer() && version.get<int>() == kModelFolderVersion, cfg_path, ": key 'format_version' is ",
              version.dump(), ", this build reads model folders of version ", kModelFolderVersion);
   f.model_config = nn::ModelConfig::from_json(f.config["model"], cfg_path);
-  // Inference overrides: infer.<key>=value.
-  json root = {{"infer", f.config["inference"]}};
+  // Sampler overrides: inference.<key>=value, the key of training configs and config.json alike.
+  json root = {{"inference", f.config["inference"]}};
   for (const auto& o : overrides) {
-    TDDM_CHECK(o.rfind("infer.", 0) == 0, "tddm planner: override '", o, "' must start with 'infer.' (e.g. infer.cfg_scale=1.5)");
+    TDDM_CHECK(o.rfind("inference.", 0) == 0, "tddm planner: override '", o,
+               "' must start with 'inference.' (e.g. inference.cfg_scale=1.5)");
     apply_override(root, o);
   }
-  f.sampler = SamplerOptions::from_json(root["infer"], cfg_path + " (inference)");
+  f.sampler = SamplerOptions::from_json(root["inference"], cfg_path, "inference.");
   f.stats = data::NormStats::load((fs::path(dir) / "stats.json").string());
   f.anchors = data::Anchors::load((fs::path(dir) / "anchors.h5").string());
   TDDM_CHECK(f.anchors.k == f.model_config.decoder.anchors, (fs::path(dir) / "anchors.h5").string(), ": ", f.anchors.k,

@@ -1,7 +1,7 @@
 // The deployable model folder (written by `tddm export`, tools/cmd_export.cpp; read by `tddm plan`, `tddm simulate --planner
 // tddm`, `tddm evaluate` and `tddm bench plan`):
 //   model.safetensors  EMA weights, the model config in its metadata
-//   config.json        {"model": ..., "inference": ..., "switches": ..., "diffusion": ..., "source": ...}
+//   config.json        {"model": ..., "inference": ..., "diffusion": ..., "source": ...}
 //   anchors.h5         [M, 80, 4] in metres
 //   stats.json         normalization statistics
 #pragma once
@@ -28,7 +28,7 @@ struct ModelFolder {
   std::unique_ptr<nn::TddmModel> model;
 };
 
-// Loads and checks every file; overrides ("infer.steps=3", "infer.cfg_scale=1.5") reach the sampler.
+// Loads and checks every file; overrides ("inference.steps=3", "inference.cfg_scale=1.5") reach the sampler.
 ModelFolder load_model_folder(const std::string& dir, const std::vector<std::string>& overrides = {});
 
 }  // namespace tddm::infer

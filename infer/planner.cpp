@@ -28,7 +28,7 @@ std::vector<data::Pose> TddmPlanner::to_poses(const float* normalized) const {
 PlanOutput TddmPlanner::plan_sample(const data::SceneSample& raw, const std::vector<int>* forced_kept) {
   data::SceneBatch batch = data::empty_batch(1);
   data::SceneSample s = raw;
-  data::put_sample(batch, 0, s, folder_.stats, 0, false);  // normalized as in training
+  data::put_sample(batch, 0, s, folder_.stats, 0, false, input_rules());  // normalized as in training
   tape_.reset();
   ag::NoGradGuard<float> guard(tape_);
   nn::Context ctx{tape_, folder_.model->params()};

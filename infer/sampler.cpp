@@ -12,34 +12,6 @@ namespace tddm::infer {
 
 namespace ag = tddm::ag;
 
-SamplerOptions SamplerOptions::from_json(const json& user, const std::string& where) {
-  SamplerOptions o;
-  const json j = resolve_config(o.to_json(), user, where);
-  o.steps = j["steps"], o.order = j["order"];
-  o.t_max = j["t_max"], o.t_min = j["t_min"], o.t_far = j["t_far"], o.cfg_scale = j["cfg_scale"];
-  o.asymmetric_cfg = j["asymmetric_cfg"], o.fuse_every_step = j["fuse_every_step"], o.shared_anchor = j["shared_anchor"];
-  o.far_term = j["far_term"], o.final = j["final"], o.seed = j["seed"], o.keep = j["keep"];
-  TDDM_CHECK(o.steps >= 1, where, ": key 'steps' must be >= 1");
-  TDDM_CHECK(o.keep >= 0, where, ": key 'keep' must be >= 0 (0: every anchor)");
-  TDDM_CHECK(o.order == 1 || o.order == 2, where, ": key 'order' must be 1 or 2");
-  TDDM_CHECK(o.t_min > 0 && o.t_min < o.t_max && o.t_max <= 1.0, where, ": keys 't_min' < 't_max' <= 1 required");
-  TDDM_CHECK(o.t_far > 0 && o.t_far <= o.t_max, where, ": key 't_far' must lie in (0, t_max]");
-  TDDM_CHECK(o.far_term == "prediction" || o.far_term == "anchor", where,
-             ": key 'far_term' must be \"prediction\" or \"anchor\"");
-  TDDM_CHECK(o.final == "denoised" || o.final == "state", where, ": key 'final' must be \"denoised\" or \"state\"");
-  return o;
-}
-
-json SamplerOptions::to_json() const {
-  return {{"steps", steps},           {"order", order},
-          {"t_max", t_max},           {"t_min", t_min},
-          {"t_far", t_far},           {"cfg_scale", cfg_scale},
-          {"asymmetric_cfg", asymmetric_cfg}, {"fuse_every_step", fuse_every_step},
-          {"shared_anchor", shared_anchor},   {"far_term", far_term},
-          {"final", final},                   {"seed", seed},
-          {"keep", keep}};
-}
-
 SamplerNoise SamplerNoise::draw(uint64_t seed, int paths, int64_t anchors, int64_t points) {
   SamplerNoise n;
   Rng rng(seed);

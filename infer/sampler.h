@@ -1,5 +1,5 @@
-// TDDM's sampler (spec section 4): DPM-Solver++ over the anchors with top-score pruning and
-// asymmetric temporal classifier-free guidance.
+// TDDM's sampler (the paper's section 4.2; docs/training.md, Inference): DPM-Solver++ over the
+// anchors with top-score pruning and asymmetric temporal classifier-free guidance.
 //
 // Two paths share one batched forward per step. Unconditional: every group starts at t_max.
 // Conditional: the near-term groups (the first G/2) start at t_max, the far-term groups are held at the
@@ -13,37 +13,12 @@
 
 #include "nn/diffusion.h"
 #include "nn/model.h"
+#include "nn/sampler_options.h"
 
 namespace tddm::infer {
 
-struct SamplerOptions {
-  int steps = 2;
-  int order = 2;              // 1: first-order steps only
-  double t_max = 1.0, t_min = 1e-3;
-  double t_far = 1e-3;        // the conditional path's far-term timestep
-  double cfg_scale = 1.25;    // w
-  bool asymmetric_cfg = true;
-  bool fuse_every_step = false;
-  bool shared_anchor = false;  // both paths keep the anchor with the best mean score of the two paths
-  // The conditional path's far-term part of its final trajectory: the last model prediction for it
-  // ("prediction") or the held, weakly noised anchor ("anchor").
-  std::string far_term = "prediction";
-  // A path's final trajectory: "denoised", the last step's data estimate D (the limit t -> 0 of that
-  // step's update), or "state", the solver's state at t_min. The state keeps sigma(t_min) = 0.0105 of
-  // the initial noise, about 0.3 m per coordinate with x's std of 30 m: a point-to-point zigzag the
-  // tracker steers after.
-  std::string final = "denoised";
-  uint64_t seed = 0;
-  // Anchors kept per path after the first call: 1 is TDDM's top-score pruning; K > 1 keeps the K
-  // best scored on the conditional path (the same K on both paths, fused per anchor), 0 every anchor,
-  // for planners that choose among the plans themselves (tddm-hybrid).
-  int keep = 1;
-
-  // From {"steps", "order", "t_max", "t_min", "t_far", "cfg_scale", "asymmetric_cfg", "fuse_every_step",
-  // "shared_anchor", "far_term", "final", "seed", "keep"}; unknown keys are errors naming `where`.
-  static SamplerOptions from_json(const json& j, const std::string& where);
-  json to_json() const;
-};
+// The settings (every key, default and range): nn/sampler_options.h.
+using SamplerOptions = nn::SamplerOptions;
 
 // What one model call saw and said (rows = paths x anchors still alive, path-major).
 struct SamplerCall {

@@ -7,5 +7,6 @@ add_library(tddm_nn STATIC
   model.cpp
   safetensors.cpp
   scene_buffers.cpp
+  sampler_options.cpp
 )
 target_link_libraries(tddm_nn PUBLIC tddm_autograd tddm_util)

@@ -1,5 +1,7 @@
 #include "nn/config.h"
 
+#include <cmath>
+
 #include "util/error.h"
 
 namespace tddm::nn {
@@ -22,7 +24,8 @@ json ModelConfig::to_json() const {
         {"max_static", encoder.max_static},
         {"max_lanes", encoder.max_lanes},
         {"dropout", encoder.dropout},
-        {"ego_state_token", encoder.ego_state_token}}},
+        {"ego_state_token", encoder.ego_state_token},
+        {"ego_state_min_speed", encoder.ego_state_min_speed}}},
       {"route",
        {{"max_route_lanes", route.max_route_lanes},
         {"channels", route.channels},
@@ -64,6 +67,7 @@ ModelConfig ModelConfig::from_json(const json& user, const std::string& source) 
   c.encoder.max_lanes = gi("encoder.max_lanes");
   c.encoder.dropout = get<double>(j, "encoder.dropout", source);
   c.encoder.ego_state_token = get<bool>(j, "encoder.ego_state_token", source);
+  c.encoder.ego_state_min_speed = get<double>(j, "encoder.ego_state_min_speed", source);
   c.route.max_route_lanes = gi("route.max_route_lanes");
   c.route.channels = gi("route.channels");
   c.route.tokens = gi("route.tokens");
@@ -72,6 +76,9 @@ ModelConfig ModelConfig::from_json(const json& user, const std::string& source) 
   c.decoder.anchors = gi("decoder.anchors");
   c.decoder.segments = gi("decoder.segments");
   c.decoder.groups = gi("decoder.groups");
+  // An untokenized trajectory (one segment) has one timestep group, whatever decoder.groups says for
+  // tokenized ones: a token-count sweep sets decoder.segments alone.
+  if (c.decoder.segments == 1) c.decoder.groups = 1;
   c.decoder.layout = get<std::string>(j, "decoder.layout", source);
   c.decoder.td_adaln = get<bool>(j, "decoder.td_adaln", source);
   c.decoder.cross_anchor_attention = get<bool>(j, "decoder.cross_anchor_attention", source);
@@ -120,6 +127,10 @@ void ModelConfig::validate(const std::string& source) const {
   TDDM_CHECK(decoder.time_freq_dim >= 2 && decoder.time_freq_dim % 2 == 0, source,
              ": key 'decoder.time_freq_dim' must be even and >= 2");
   TDDM_CHECK(encoder.dropout >= 0 && encoder.dropout < 1, source, ": key 'encoder.dropout' must be in [0, 1)");
+  TDDM_CHECK(encoder.ego_state_min_speed >= 0 && std::isfinite(encoder.ego_state_min_speed), source,
+             ": key 'encoder.ego_state_min_speed' must be a speed >= 0 (m/s)");
+  TDDM_CHECK(encoder.ego_state_min_speed == 0 || encoder.ego_state_token, source,
+             ": key 'encoder.ego_state_min_speed' needs 'encoder.ego_state_token'");
 }
 
 ModelConfig load_model_config(const std::string& path, const std::vector<std::string>& overrides) {

@@ -1,4 +1,4 @@
-// The model's configuration: every width, depth, cap and switch of spec section 2 / appendix A.3.
+// The model's configuration: every width, depth, cap and switch of the encoder and decoder.
 // configs/model/paper.json holds the paper's values (also the defaults here); unknown keys, wrong
 // types and impossible combinations are errors that name the key.
 #pragma once
@@ -15,6 +15,9 @@ struct EncoderConfig {
   int max_agents = 32, max_static = 5, max_lanes = 70;
   double dropout = 0.1;
   bool ego_state_token = false;
+  // Below this ego speed (m/s) the token's kinematics are zeroed, in training and inference (the
+  // caller applies it to the raw sample: data::InputRules). 0: never.
+  double ego_state_min_speed = 0.0;
 };
 
 struct RouteConfig {
@@ -47,8 +50,6 @@ struct ModelConfig {
 
   int segment_len() const { return future / decoder.segments; }  // L
   bool channel_layout() const { return decoder.layout == "channel"; }
-  // Tokens per anchor: N / G in the channel layout, N in the sequence layout.
-  int tokens_per_anchor() const { return channel_layout() ? decoder.segments / decoder.groups : decoder.segments; }
   int scene_tokens() const {
     return encoder.max_agents + encoder.max_static + encoder.max_lanes + (encoder.ego_state_token ? 1 : 0);
   }

@@ -46,9 +46,7 @@ std::vector<Var> AdaLN::forward(Context& ctx, Var silu_y) const {
 DecoderBlock::DecoderBlock(Registry& reg, const std::string& name, const ModelConfig& cfg)
     : cfg_(cfg),
       adaln_(reg, join(name, "adaLN"), cfg, 6),
-      norm1_(reg, join(name, "norm1"), cfg.hidden, 1e-6, false),
       norm_cross_(reg, join(name, "norm_cross"), cfg.hidden, 1e-5, true),
-      norm2_(reg, join(name, "norm2"), cfg.hidden, 1e-6, false),
       self_attn_(reg, join(name, "self_attn"), cfg.hidden, cfg.heads),
       cross_attn_(reg, join(name, "cross_attn"), cfg.hidden, cfg.heads),
       mlp_(reg, join(name, "mlp"), cfg.hidden, int64_t(cfg.decoder.mlp_ratio) * cfg.hidden, cfg.hidden, 0.0, Gelu::Tanh) {}
@@ -56,9 +54,11 @@ DecoderBlock::DecoderBlock(Registry& reg, const std::string& name, const ModelCo
 // x += g1 * SelfAttn(modulate(LN(x), s1, c1));  x += CrossAttn(LN(x), scene);  x += g2 * MLP(modulate(LN(x), s2, c2))
 Var DecoderBlock::forward(Context& ctx, Var x, Var silu_y, const MultiheadAttention::KV& kv, const Tensor<float>& key_mask,
                           int64_t batch) const {
-  const std::vector<Var> m = adaln_.forward(ctx, silu_y);  // shift1, scale1, gate1, shift2, scale2, gate2
+  const std::vector<Var> m = adaln_.forward(ctx, silu_y);
+  const Var &shift_msa = m[0], &scale_msa = m[1], &gate_msa = m[2];  // DiT's names
+  const Var &shift_mlp = m[3], &scale_mlp = m[4], &gate_mlp = m[5];
   const int64_t R = x.dim(0), Ta = x.dim(1), D = x.dim(2), M = R / batch;
-  Var h = ag::layernorm_modulate(x, m[0], m[1], 1e-6);
+  Var h = ag::layernorm_modulate(x, shift_msa, scale_msa, 1e-6);
   Var a;
   if (cfg_.decoder.cross_anchor_attention) {
     Var hs = ag::reshape(h, Shape{batch, M * Ta, D});
@@ -66,12 +66,12 @@ Var DecoderBlock::forward(Context& ctx, Var x, Var silu_y, const MultiheadAttent
   } else {
     a = self_attn_.forward(ctx, h, h, Tensor<float>());  // within each anchor's tokens
   }
-  x = ag::gated_residual(x, m[2], a);
+  x = ag::gated_residual(x, gate_msa, a);
   // Cross-attention: all anchors of a scene query the same scene tokens in one call.
   Var q = ag::reshape(norm_cross_.forward(ctx, x), Shape{batch, M * Ta, D});
   x = ag::add(x, ag::reshape(cross_attn_.attend(ctx, q, kv, key_mask), Shape{R, Ta, D}));
-  h = ag::layernorm_modulate(x, m[3], m[4], 1e-6);
-  return ag::gated_residual(x, m[5], mlp_.forward(ctx, h));
+  h = ag::layernorm_modulate(x, shift_mlp, scale_mlp, 1e-6);
+  return ag::gated_residual(x, gate_mlp, mlp_.forward(ctx, h));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-// TDDM's anchor-based DiT decoder (spec section 2): trajectory tokenization into N segments in G
+// TDDM's anchor-based DiT decoder (the paper's section 4.1): trajectory tokenization into N segments in G
 // groups, per-group conditioning y_g = F_time(t_g) + F_navi(route), TD-AdaLN (one adaLN network per
 // group) or one shared adaLN, adaLN-Zero blocks with cross-attention to the scene, per-group final
 // layer decoding L + 1 points per segment, and a score head giving one logit per anchor.
@@ -45,7 +45,7 @@ class DecoderBlock {
  private:
   const ModelConfig& cfg_;
   AdaLN adaln_;
-  LayerNorm norm1_, norm_cross_, norm2_;
+  LayerNorm norm_cross_;  // the modulated norms are fused into layernorm_modulate (no parameters)
   MultiheadAttention self_attn_, cross_attn_;
   Mlp mlp_;
 };

@@ -1,4 +1,4 @@
-// The VP linear noise schedule of spec section 3 (beta from 0.1 to 20 over t in [0, 1]) and the
+// The VP linear noise schedule of Diffusion Planner and TDDM (beta from 0.1 to 20 over t in [0, 1]) and the
 // log-SNR quantities DPM-Solver++ needs (section 4). Shared by the trainer and the sampler.
 #pragma once
 #include <cmath>

@@ -1,4 +1,4 @@
-// Diffusion Planner's scene encoder and route encoder (spec appendix A.3), reading normalized scene
+// Diffusion Planner's scene encoder and route encoder (Diffusion Planner's paper, appendix A), reading normalized scene
 // tensors. Padded agents, static objects and lanes are skipped (not only masked): only valid rows go
 // through the per-object networks, and their results are scattered back into zero slots.
 #pragma once
@@ -10,7 +10,7 @@
 namespace tddm::nn {
 
 // Normalized scene tensors of a batch (row-major views with a leading batch axis; slot counts as in
-// spec section 1). The model reads the first max_* slots of each key.
+// docs/scene-tensors.md). The model reads the first max_* slots of each key.
 struct SceneInputs {
   int64_t batch = 0;
   const float* neighbor_agents_past = nullptr;   // [B, 32, 21, 11]

@@ -18,7 +18,7 @@ class TddmModel {
   const ModelConfig& config() const { return cfg_; }
   Registry& params() { return reg_; }
   const Registry& params() const { return reg_; }
-  // Fills every parameter from the seed (Xavier / zeros / ones / N(0, 0.02) as the spec says).
+  // Fills every parameter from the seed (Xavier / zeros / ones / N(0, 0.02), as DiT and Diffusion Planner initialize).
   void initialize(uint64_t seed) { reg_.initialize(seed); }
 
   // Scene tokens with their key mask, and the route vector.

@@ -1,5 +1,5 @@
 // The other road users during a simulation. Non-reactive: every track replays its log. Reactive
-// (spec appendix B): vehicles present at the start drive along their lanes with IDM (target speed =
+// (docs/simulation.md): vehicles present at the start drive along their lanes with IDM (target speed =
 // lane limit, min gap 1 m, headway 1.5 s, a_max 1, b 2, exponent 4), following the nearest vehicle
 // or the ego ahead and stopping at red lights; pedestrians, bicycles, static objects and vehicles
 // off the lane graph replay their log.

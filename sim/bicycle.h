@@ -1,4 +1,4 @@
-// The ego's motion model (spec appendix B): a kinematic bicycle about the rear axle with first-order
+// The ego's motion model (docs/simulation.md): a kinematic bicycle about the rear axle with first-order
 // lags on acceleration (0.2 s) and steering angle (0.05 s) and a steering limit of pi/3. The world's
 // expert driver may reuse it so that expert logs obey the same dynamics as simulated egos.
 #pragma once

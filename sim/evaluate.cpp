@@ -10,6 +10,7 @@
 #include "data/scenario_types.h"
 #include "sim/bootstrap.h"
 #include "util/error.h"
+#include "util/parallel.h"
 #include "util/progress.h"
 #include "util/threads.h"
 
@@ -31,47 +32,24 @@ ScenarioResult run_one(const data::Scenario& s, size_t index, Planner& planner, 
   return r;
 }
 
-// Runs `body(k, planner)` for k in [0, n) on `jobs` threads, one planner per thread, and rethrows
-// the first error (by k) once every thread has stopped.
+// Runs `body(k, planner)` for k in [0, n) on `jobs` threads, one planner per thread; the error of
+// the lowest k (or a planner that cannot be made) is rethrown once every thread has stopped.
 void parallel_scenarios(size_t n, const std::string& name, const PlannerArgs& args, int jobs, bool progress_bar,
                         const std::function<void(size_t, Planner&)>& body) {
   Progress progress(int64_t(n), cat("simulate ", name), progress_bar);
-  std::vector<std::string> errors(n);
-  std::string setup_error;
-  bool failed = false;
-  const int threads = std::max(1, jobs);
-#pragma omp parallel num_threads(threads)
-  {
-    // Scenarios are the parallelism: a planner's own kernels (GEMMs, parallel loops) run on this
-    // thread alone, or with --jobs 1 they would spin up a nested team and fight other work for cores.
-    omp_set_num_threads(1);
-    std::unique_ptr<Planner> planner;
-    try {
-      planner = make_planner(name, args);
-    } catch (const std::exception& e) {
-#pragma omp critical(tddm_sim_errors)
-      setup_error = e.what();
-    }
-#pragma omp for schedule(dynamic, 1)
-    for (size_t k = 0; k < n; ++k) {
-      bool stop;
-#pragma omp atomic read
-      stop = failed;
-      if (!planner || stop) continue;
-      try {
-        body(k, *planner);
-      } catch (const std::exception& e) {
-        errors[k] = e.what();
-#pragma omp atomic write
-        failed = true;
-      }
-      progress.advance(1);
-    }
-  }
+  parallel_for_ordered(
+      int64_t(n), std::max(1, jobs),
+      [&] {
+        // Scenarios are the parallelism: a planner's own kernels (GEMMs, parallel loops) run on this
+        // thread alone, or with --jobs 1 they would spin up a nested team and fight other work for cores.
+        omp_set_num_threads(1);
+        return make_planner(name, args);
+      },
+      [&](int64_t k, Planner& planner) {
+        body(size_t(k), planner);
+        progress.advance(1);
+      });
   progress.finish();
-  if (!setup_error.empty()) fail(setup_error);
-  for (const auto& e : errors)
-    if (!e.empty()) fail(e);
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-// nuPlan's closed-loop score (CLS) as spec appendix B states it: four multiplier metrics, four
+// nuPlan's closed-loop score (CLS) as nuplan-devkit computes it: four multiplier metrics, four
 // weighted ones, scenario score = product(multipliers) x weighted mean. docs/simulation.md lists the
 // rules as implemented and every simplification.
 #pragma once

@@ -1,4 +1,4 @@
-// At-fault collisions and time to collision (spec appendix B).
+// At-fault collisions and time to collision (docs/simulation.md).
 #include <algorithm>
 #include <cmath>
 

@@ -231,14 +231,14 @@ void PdmClosedPlanner::score(const data::WorldSnapshot& snap, const std::vector<
       ttc = std::min(ttc, time_to_collision(states[j], g, info[j], agents[j], touching, ttc_params_));
       outside = std::max(outside, info[j].outside_drivable);
     }
-    pr.metric[0] = collision_score(events, metric_params_);
-    pr.metric[1] = outside >= metric_params_.max_outside_drivable ? 0.0 : 1.0;
-    pr.metric[2] = direction_score(worst_reverse_progress(direction_progress(*map_query_, states, g), window), metric_params_);
+    pr.metric.collision = collision_score(events, metric_params_);
+    pr.metric.drivable = outside >= metric_params_.max_outside_drivable ? 0.0 : 1.0;
+    pr.metric.direction = direction_score(worst_reverse_progress(direction_progress(*map_query_, states, g), window), metric_params_);
     const bool at_fault = pr.time_to_collision < 1e8;
-    pr.metric[4] = (ttc < metric_params_.ttc_threshold || at_fault) ? 0.0 : 1.0;
+    pr.metric.ttc = (ttc < metric_params_.ttc_threshold || at_fault) ? 0.0 : 1.0;
     motion.resize(past);
     motion.insert(motion.end(), states.begin(), states.end());
-    pr.metric[5] = comfort_violation(motion, kDt, metric_params_, past).empty() ? 1.0 : 0.0;
+    pr.metric.comfort = comfort_violation(motion, kDt, metric_params_, past).empty() ? 1.0 : 0.0;
     const Vec2 c0 = data::ego_box(states.front(), g).center, c1 = data::ego_box(states.back(), g).center;
     pr.raw_progress = paths_[0].project(c1).s - paths_[0].project(c0).s;
   }
@@ -246,19 +246,21 @@ void PdmClosedPlanner::score(const data::WorldSnapshot& snap, const std::vector<
   // The prior term, likewise relative to the call's best prior.
   double best = 0, top_prior = 0;
   for (const auto& pr : proposals_) {
-    best = std::max(best, pr.raw_progress * pr.metric[0] * pr.metric[1] * pr.metric[2]);
+    best = std::max(best, pr.raw_progress * pr.metric.multiplier());
     top_prior = std::max(top_prior, pr.prior);
   }
   for (auto& pr : proposals_) {
-    const double multiplier = pr.metric[0] * pr.metric[1] * pr.metric[2];
-    pr.metric[3] = best > 0.1 ? pr.raw_progress * multiplier / best : (multiplier > 0 ? 1.0 : 0.0);
+    const double multiplier = pr.metric.multiplier();
+    pr.metric.progress = best > 0.1 ? pr.raw_progress * multiplier / best : (multiplier > 0 ? 1.0 : 0.0);
     const double prior = top_prior > 0 ? pr.prior / top_prior : 0.0;
     const double wc = p_.consistency_weight;
     pr.consistency = consistency(pr.simulated);
+    // nuPlan's weights for progress and TTC (MetricParams); comfort's is PDM's own option.
+    const double wp = metric_params_.w_progress, wt = metric_params_.w_ttc, wf = p_.comfort_weight;
     pr.score = multiplier *
-               (5 * pr.metric[3] + 5 * pr.metric[4] + p_.comfort_weight * pr.metric[5] + prior_weight * prior +
+               (wp * pr.metric.progress + wt * pr.metric.ttc + wf * pr.metric.comfort + prior_weight * prior +
                 wc * pr.consistency) /
-               (10.0 + p_.comfort_weight + prior_weight + wc);
+               (wp + wt + wf + prior_weight + wc);
   }
 }
 

@@ -1,4 +1,4 @@
-// PDM-Closed (Dauner et al., 2023; spec appendix B), the strongest rule-based planner of the paper's
+// PDM-Closed (Dauner et al., 2023; docs/simulation.md), the strongest rule-based planner of the paper's
 // Table 1. Every step: the route's centreline (successor lanes, no lane change) and its +-1 m offsets
 // x 5 IDM target speeds (0.2 ... 1.0 x the speed limit; acceleration clipped to [-b, a_max]) = 15
 // proposals; agents forecast at constant
@@ -72,6 +72,14 @@ struct ProposalMix {
 };
 
 // One proposal: its plan (t = 0 first for the centre-line ones), its simulated states and its score.
+// One proposal's metrics over the forecast: nuPlan's multipliers (collision, drivable area, driving
+// direction) and weighted terms (progress normalised by the call's best, TTC, comfort), each in [0, 1].
+struct ProposalMetrics {
+  double collision = 0, drivable = 0, direction = 0;
+  double progress = 0, ttc = 0, comfort = 0;
+  double multiplier() const { return collision * drivable * direction; }
+};
+
 struct PdmProposal {
   int source = -1;        // -1: a centre-line proposal; else the index of the external proposal
   int path = 0;           // index into lateral_offsets (centre-line proposals)
@@ -79,7 +87,7 @@ struct PdmProposal {
   double prior = 0;       // the proposer's score (external proposals)
   Trajectory plan;
   std::vector<data::EgoState> simulated;
-  std::array<double, 6> metric{};  // collision, drivable, direction, progress (normalised), TTC, comfort
+  ProposalMetrics metric;
   double consistency = 0;          // [0, 1]: agreement with the previous call's choice (1 with none)
   double raw_progress = 0;         // m along the centreline
   double score = 0;

@@ -1,4 +1,4 @@
-// The closed-loop simulation of one scenario (spec appendix B): after the log's 2 s pre-roll, the
+// The closed-loop simulation of one scenario (docs/simulation.md): after the log's 2 s pre-roll, the
 // planner is called every 0.1 s with a world snapshot; its trajectory is tracked by the LQR tracker
 // and the kinematic bicycle; the other agents replay their log (non-reactive) or drive with IDM
 // (reactive); lights follow the log.

@@ -1,4 +1,4 @@
-// The LQR trajectory tracker of nuPlan's closed-loop simulation (spec appendix B), decoupled into a
+// The LQR trajectory tracker of nuPlan's closed-loop simulation (docs/simulation.md), decoupled into a
 // longitudinal and a lateral sub-problem, each solved as a one-step LQR over a 1 s look-ahead:
 //   longitudinal: v_N = v_0 + (N dt) a, cost q (v_N - v_ref)^2 + r a^2  =>  a = (10/11)(v_ref - v_0)
 //   lateral:      state [lateral error, heading error, steering], input steering rate held over the

@@ -46,8 +46,6 @@ data::SceneBatch make_batch(const nn::ModelConfig& cfg, int B, uint64_t seed) {
 
 std::unique_ptr<train::Objective> make_objective(const nn::ModelConfig& model, train::TrainConfig& tc) {
   tc.model = model;
-  tc.switches.tokenization = model.decoder.segments;
-  tc.switches.groups = model.decoder.groups;
   Rng rng(5);
   std::vector<float> anchors(size_t(model.decoder.anchors * model.future * 4));
   for (float& v : anchors) v = float(rng.normal());

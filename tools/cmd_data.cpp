@@ -17,6 +17,7 @@
 #include "tools/bench_util.h"
 #include "tools/cli.h"
 #include "util/error.h"
+#include "util/parallel.h"
 #include "util/progress.h"
 #include "util/threads.h"
 
@@ -49,19 +50,11 @@ void run_scenes(const ScenesArgs& a) {
   for (int64_t begin = 0; begin < n; begin += block) {
     const int64_t end = std::min(n, begin + block);
     std::vector<std::vector<data::SceneSample>> samples(size_t(end - begin));
-    std::string error;
-#pragma omp parallel for schedule(dynamic, 1)
-    for (int64_t i = begin; i < end; ++i) {
-      try {
-        const data::Scenario s = file.read(size_t(i));
-        for (int64_t f : data::sample_frames(s, a.every)) samples[size_t(i - begin)].push_back(data::scene_from_log(s, f));
-      } catch (const std::exception& e) {
-#pragma omp critical
-        if (error.empty()) error = e.what();
-      }
+    parallel_for_ordered(end - begin, 0, [&](int64_t j) {
+      const data::Scenario s = file.read(size_t(begin + j));
+      for (int64_t f : data::sample_frames(s, a.every)) samples[size_t(j)].push_back(data::scene_from_log(s, f));
       progress.advance(1);
-    }
-    if (!error.empty()) fail(error);
+    });
     for (auto& per_scenario : samples)
       for (auto& sample : per_scenario) writer.add(sample);
   }

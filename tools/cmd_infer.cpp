@@ -16,6 +16,7 @@
 #include "tools/cli.h"
 #include "util/files.h"
 #include "util/h5.h"
+#include "util/parallel.h"
 #include "util/progress.h"
 
 namespace tddm::cli {
@@ -36,7 +37,7 @@ void write_trace(const infer::TddmPlanner& planner, const data::SceneSample& raw
                  const std::string& path) {
   data::SceneBatch b = data::empty_batch(1);
   data::SceneSample s = raw;
-  data::put_sample(b, 0, s, planner.folder().stats, 0, false);
+  data::put_sample(b, 0, s, planner.folder().stats, 0, false, planner.input_rules());
   const auto& cfg = planner.folder().model_config;
   AtomicPath out(path);
   {
@@ -121,6 +122,16 @@ std::string plans_csv(const std::vector<std::vector<data::Pose>>& plans, const s
   return o;
 }
 
+// The plan of sample i of `scenes`; an error names the file and the sample.
+infer::PlanOutput plan_or_fail(infer::TddmPlanner& planner, const data::SceneSample& s, const std::string& scenes,
+                               int64_t i) {
+  try {
+    return planner.plan_sample(s);
+  } catch (const Error& e) {
+    fail(scenes, ": sample ", i, " (scenario '", s.scenario_id, "'): ", e.what());
+  }
+}
+
 void run_evaluate(const EvalOptions& o) {
   data::SceneDataset ds(o.scenes);
   int64_t n = ds.size();
@@ -136,44 +147,32 @@ void run_evaluate(const EvalOptions& o) {
   std::vector<std::vector<data::Pose>> plans(static_cast<size_t>(n)), experts(static_cast<size_t>(n));
   const int64_t evaluated = (n + o.every - 1) / o.every;  // samples 0, every, 2 every, ... below n
   Progress bar(evaluated, "evaluate");
-  std::string error;
-#pragma omp parallel num_threads(jobs)
-  {
-    std::unique_ptr<infer::TddmPlanner> planner;
-    try {
-      planner = std::make_unique<infer::TddmPlanner>(o.model, o.overrides);
-    } catch (const std::exception& e) {
-#pragma omp critical(tddm_eval_error)
-      error = e.what();
-    }
-    // Chunk by chunk: a chunk is decoded once for all its samples.
-#pragma omp for schedule(dynamic, 1)
-    for (int64_t c = 0; c < ds.num_chunks(); ++c) {
-      if (!planner) continue;
-      const auto chunk = ds.read_chunk(c);
-      for (int64_t i = chunk->first; i < std::min(n, chunk->first + chunk->count); ++i) {
-        if (i % o.every != 0) continue;
-        const data::SceneSample s = ds.sample_from(*chunk, i);
-        const auto cv = infer::constant_velocity_plan(s);
-        const infer::PlanOutput& out = planner->plan_sample(s);
-        const auto expert = infer::expert_future(s);
-        const data::Anchors& anchors = planner->folder().anchors;
-        per[i][0] = infer::score_plan(out.plan, s);
-        const int label = infer::nearest_anchor_index(anchors, expert);
-        per[i][0].anchor_count = 1;
-        per[i][0].anchor_first = out.kept_anchor.front() == label;
-        per[i][0].anchor_last = out.kept_anchor.back() == label;
-        per[i][1] = infer::score_plan(cv, s);
-        per[i][2] = infer::score_plan(infer::nearest_anchor(anchors, cv), s);
-        per[i][3] = infer::score_plan(infer::nearest_anchor(anchors, expert), s);
-        types[i] = s.scenario_type;
-        ids[i] = s.scenario_id, frames[i] = s.frame_index, plans[i] = out.plan, experts[i] = expert;
-        bar.advance();
-      }
-    }
-  }
+  // Chunk by chunk, one planner per thread: a chunk is decoded once for all its samples.
+  parallel_for_ordered(
+      ds.num_chunks(), jobs, [&] { return std::make_unique<infer::TddmPlanner>(o.model, o.overrides); },
+      [&](int64_t c, infer::TddmPlanner& planner) {
+        const auto chunk = ds.read_chunk(c);
+        for (int64_t i = chunk->first; i < std::min(n, chunk->first + chunk->count); ++i) {
+          if (i % o.every != 0) continue;
+          const data::SceneSample s = ds.sample_from(*chunk, i);
+          const auto cv = infer::constant_velocity_plan(s);
+          const infer::PlanOutput out = plan_or_fail(planner, s, o.scenes, i);
+          const auto expert = infer::expert_future(s);
+          const data::Anchors& anchors = planner.folder().anchors;
+          per[i][0] = infer::score_plan(out.plan, s);
+          const int label = infer::nearest_anchor_index(anchors, expert);
+          per[i][0].anchor_count = 1;
+          per[i][0].anchor_first = out.kept_anchor.front() == label;
+          per[i][0].anchor_last = out.kept_anchor.back() == label;
+          per[i][1] = infer::score_plan(cv, s);
+          per[i][2] = infer::score_plan(infer::nearest_anchor(anchors, cv), s);
+          per[i][3] = infer::score_plan(infer::nearest_anchor(anchors, expert), s);
+          types[i] = s.scenario_type;
+          ids[i] = s.scenario_id, frames[i] = s.frame_index, plans[i] = out.plan, experts[i] = expert;
+          bar.advance();
+        }
+      });
   bar.finish();
-  TDDM_CHECK(error.empty(), error);
   infer::OpenLoopTable table;
   const char* names[kRows] = {"tddm", "constant-velocity", "cv-nearest-anchor", "expert-nearest-anchor"};
   for (int64_t i = 0; i < n; i += o.every)
@@ -226,7 +225,7 @@ void add_infer_commands(CLI::App& app) {
   plan->add_option("--index", p.index, "sample index")->capture_default_str();
   plan->add_option("--svg", p.svg, "picture to write");
   plan->add_option("--trace", p.trace, "HDF5 trace of every sampler call (for tools/load_in_pytorch.py)");
-  plan->add_option("overrides", p.overrides, "infer.key=value sampler overrides");
+  plan->add_option("overrides", p.overrides, "inference.KEY=value sampler overrides");
   plan->callback([] { run_plan(p); });
 
   static EvalOptions e;
@@ -237,7 +236,7 @@ void add_infer_commands(CLI::App& app) {
   probe->add_option("--shift", pr.shift, "metres to the left (default 2)");
   probe->add_option("--rotate", pr.rotate_deg, "degrees counter-clockwise about the ego (default 0)");
   probe->add_option("--samples", pr.samples, "evenly spaced samples (default 512)");
-  probe->add_option("overrides", pr.overrides, "infer.key=value sampler overrides");
+  probe->add_option("overrides", pr.overrides, "inference.KEY=value sampler overrides");
   probe->callback([] { run_probe(pr); });
   auto* ev = app.add_subcommand("evaluate", "open-loop evaluation (ADE/FDE, miss, collision, off-lane) vs constant velocity");
   ev->add_option("--model", e.model, "model folder")->required();
@@ -247,7 +246,7 @@ void add_infer_commands(CLI::App& app) {
   ev->add_option("--max-samples", e.max_samples, "evaluate the first N samples only");
   ev->add_option("--every", e.every, "evaluate every K-th sample (spread over the file's scenarios)")->check(CLI::PositiveNumber);
   ev->add_option("--by", e.by, "rows per scenario 'type' (default) or per 'scenario'")->check(CLI::IsMember({"type", "scenario"}));
-  ev->add_option("overrides", e.overrides, "infer.key=value sampler overrides");
+  ev->add_option("overrides", e.overrides, "inference.KEY=value sampler overrides");
   ev->callback([] { run_evaluate(e); });
 }
 

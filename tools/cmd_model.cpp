@@ -37,11 +37,11 @@ std::pair<double, double> forward_flops(nn::TddmModel& model, const InfoOptions&
   return {encoder, tape.flops() - encoder};
 }
 
-// A model config file, or a training config (its "model", with the switches applied): the same
-// key=value overrides as tddm train take then.
+// A model config file, or a training config (its "model"): the same key=value overrides as tddm train
+// take then.
 nn::ModelConfig model_of(const std::string& path, const std::vector<std::string>& overrides) {
   const json j = load_json_file(path);
-  if (j.contains("model") || j.contains("switches") || j.contains("data"))
+  if (j.contains("model") || j.contains("data"))
     return train::load_train_config(path, overrides).model;
   return nn::load_model_config(path, overrides);
 }

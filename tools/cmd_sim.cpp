@@ -19,6 +19,7 @@
 #include "util/config.h"
 #include "util/error.h"
 #include "util/files.h"
+#include "util/parallel.h"
 #include "util/progress.h"
 #include "util/threads.h"
 #include "world/generate.h"
@@ -26,10 +27,6 @@
 namespace tddm::cli {
 
 namespace {
-
-// Planners that live outside sim/ register here before any lookup by name; sim/ registers its own
-// (log-replay, constant-velocity, idm, pdm-closed). infer/ adds "tddm" with one call in this function.
-void register_planners() {}
 
 struct SimulateArgs {
   std::string planner, model, scenarios, mode = "nr", out;
@@ -88,7 +85,6 @@ void run_simulate(const SimulateArgs& a) {
   const sim::SimMode mode = sim::parse_sim_mode(a.mode);
   TDDM_CHECK(a.jobs >= 0, "--jobs must be >= 0, got ", a.jobs);
   const int jobs = a.jobs > 0 ? a.jobs : num_threads();
-  register_planners();
   const sim::PlannerArgs planner_args{a.model, a.overrides};
   make_planner(a.planner, planner_args);  // fail early on an unknown planner or a bad override
   data::ScenarioFile file(a.scenarios);
@@ -207,19 +203,15 @@ std::vector<PoolEntry> generate_pool(const SplitSpec& spec, const std::string& p
     for (size_t begin = 0; begin < batch.size(); begin += block) {
       const size_t end = std::min(batch.size(), begin + block);
       std::vector<world::GeneratedScenario> made(end - begin);
-      std::vector<std::string> errors(end - begin);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(std::max(1, jobs))
-      for (size_t i = begin; i < end; ++i) {
-        const PoolEntry& e = batch[i];
+      parallel_for_ordered(int64_t(end - begin), std::max(1, jobs), [&](int64_t j) {
+        const PoolEntry& e = batch[begin + size_t(j)];
         try {
-          made[i - begin] = world::generate_scenario(world::scenario_seed(spec.seed, split_index(e.type_slot, e.k)),
+          made[size_t(j)] = world::generate_scenario(world::scenario_seed(spec.seed, split_index(e.type_slot, e.k)),
                                                      spec.types[size_t(e.type_slot)], e.id);
         } catch (const std::exception& ex) {
-          errors[i - begin] = cat("split '", spec.name, "': scenario ", e.id, ": ", ex.what());
+          fail("split '", spec.name, "': scenario ", e.id, ": ", ex.what());
         }
-      }
-      for (const auto& err : errors)
-        if (!err.empty()) fail(err);
+      });
       for (size_t i = begin; i < end; ++i) {
         const PoolEntry& e = batch[i];
         if (!made[i - begin].ok || have[size_t(e.type_slot)] >= spec.pool_per_type) continue;

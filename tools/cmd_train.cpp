@@ -96,14 +96,9 @@ void run_train(const TrainOptions& o) {
   if (resume) {
     out = o.resume;
     json saved = load_json_file((fs::path(out) / "config.json").string());
-    const json resolved = saved["data"]["resolved"];
-    saved["data"].erase("resolved");
     apply_overrides(saved, o.overrides);
     cfg = train::train_config_from_json(saved, (fs::path(out) / "config.json").string());
-    files.train = resolved["train"].get<std::vector<std::string>>();
-    files.val = resolved["val"].get<std::vector<std::string>>();
-    files.stats = resolved["stats"].get<std::string>();
-    files.anchors = resolved["anchors"].get<std::string>();
+    files = train::load_run_data((fs::path(out) / "files.json").string());
   } else {
     TDDM_CHECK(!o.config.empty(), "train: give --config FILE (or --resume DIR)");
     std::vector<std::string> overrides = o.overrides;

@@ -16,6 +16,7 @@
 #include "tools/cli.h"
 #include "util/error.h"
 #include "util/files.h"
+#include "util/parallel.h"
 #include "util/progress.h"
 #include "util/threads.h"
 #include "world/generate.h"
@@ -108,17 +109,7 @@ void run_summarize(const SummarizeArgs& a) {
   set_num_threads(a.jobs);
   data::ScenarioFile file(a.scenarios);
   std::vector<world::ScenarioStats> stats(file.size());
-  std::string error;
-#pragma omp parallel for schedule(dynamic, 4)
-  for (int64_t i = 0; i < int64_t(file.size()); ++i) {
-    try {
-      stats[i] = world::stats_of(file.read(size_t(i)));
-    } catch (const std::exception& e) {
-#pragma omp critical
-      if (error.empty()) error = e.what();
-    }
-  }
-  if (!error.empty()) fail(error);
+  parallel_for_ordered(int64_t(file.size()), 0, [&](int64_t i) { stats[size_t(i)] = world::stats_of(file.read(size_t(i))); });
   std::printf("%s: %zu scenarios\n%s", a.scenarios.c_str(), file.size(), world::summary_table(stats, false).c_str());
 }
 

@@ -23,8 +23,9 @@ void save_checkpoint(const std::string& path, const nn::TddmModel& model, const 
     h5::set_attr(root, "loader_epoch", state.loader.epoch);
     h5::set_attr(root, "loader_position", state.loader.position);
     h5::set_attr(root, "adam_steps", adam.steps());
-    h5::set_attr(root, "running_count", state.running_count);
-    h5::write(root, "running", state.running, {hsize_t(state.running.size())});
+    h5::set_attr(root, "running_count", state.running.count);
+    const std::vector<double> sums = state.running.sums();
+    h5::write(root, "running", sums, {hsize_t(sums.size())});
     h5::write(root, "params", store.values(), {n});
     h5::write(root, "ema", ema, {n});
     h5::write(root, "adam_m", adam.m(), {n});
@@ -68,9 +69,10 @@ void load_checkpoint(const std::string& path, nn::TddmModel& model, std::vector<
   state.elapsed_s = h5::attr_double(root, "elapsed_s");
   state.loader.epoch = h5::attr_int(root, "loader_epoch");
   state.loader.position = h5::attr_int(root, "loader_position");
-  state.running = h5::read<double>(root, "running");
-  TDDM_CHECK(state.running.size() == 6, path, ": dataset 'running' must hold 6 sums");
-  state.running_count = h5::attr_int(root, "running_count");
+  const std::vector<double> sums = h5::read<double>(root, "running");
+  TDDM_CHECK(sums.size() == 6, path, ": dataset 'running' must hold 6 sums");
+  state.running.set_sums(sums);
+  state.running.count = h5::attr_int(root, "running_count");
 }
 
 json checkpoint_config(const std::string& path) {

@@ -12,16 +12,24 @@
 
 namespace tddm::train {
 
+// Sums of the training terms since the last metrics line, and their count, kept in the checkpoint so
+// that a resumed run writes the same averages.
+struct RunningSums {
+  double loss = 0, l1 = 0, continuity = 0, bce = 0, accuracy = 0, grad_norm = 0;
+  int64_t count = 0;
+
+  // The checkpoint's dataset 'running' holds the six sums in this order.
+  std::vector<double> sums() const { return {loss, l1, continuity, bce, accuracy, grad_norm}; }
+  void set_sums(const std::vector<double>& v) { loss = v[0], l1 = v[1], continuity = v[2], bce = v[3], accuracy = v[4], grad_norm = v[5]; }
+};
+
 struct TrainState {
   int64_t step = 0;     // optimizer steps done
   int64_t samples = 0;  // samples consumed
   int64_t skipped = 0;  // steps skipped for non-finite values (nan_policy = skip)
   double elapsed_s = 0; // wall-clock time spent training before this session
   data::LoaderState loader;
-  // Sums of the training loss terms since the last metrics line, and their count (so that a resumed
-  // run writes the same averages): loss, l1, continuity, bce, accuracy, grad norm.
-  std::vector<double> running = std::vector<double>(6, 0.0);
-  int64_t running_count = 0;
+  RunningSums running;
 };
 
 void save_checkpoint(const std::string& path, const nn::TddmModel& model, const std::vector<float>& ema, AdamW& adam,

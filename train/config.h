@@ -8,19 +8,11 @@
 
 #include "data/augment.h"
 #include "nn/config.h"
+#include "nn/sampler_options.h"
 
 namespace tddm::train {
 
 using tddm::json;
-
-// The paper's Table 2 switches.
-struct Switches {
-  int tokenization = 4;      // N, segments per trajectory (1 = no tokenization; forces G = 1)
-  int groups = 2;            // G
-  bool td_adaln = true;
-  bool independent_noise = true;
-  bool asymmetric_cfg = true;  // used at inference; stored with the run
-};
 
 struct DataConfig {
   std::vector<std::string> train, val;  // scene-tensor files; empty: generated into the cache
@@ -49,25 +41,22 @@ struct OptimConfig {
 };
 
 struct ObjectiveConfig {
-  double t_min = 1e-3, t_max = 1.0;  // diffusion.t_max in the spec
-  double lambda = 1.0;               // BCE weight (mean over anchors)
-  double gamma = 1.0;                // continuity weight
-};
-
-struct InferenceConfig {  // stored with the run for export; overridable at inference
-  int steps = 2;
-  double cfg_scale = 1.25;
-  double t_max = 1.0;  // defaults to the training t_max when left at the objective's value
+  double t_min = 1e-3, t_max = 1.0;  // config keys diffusion.t_min, diffusion.t_max
+  // The paper's independent noise: each group's timestep drawn on its own (off: one t per anchor).
+  bool independent_noise = true;     // diffusion.independent_noise
+  double lambda = 1.0;               // loss.lambda: BCE weight (mean over anchors)
+  double gamma = 1.0;                // loss.gamma: continuity weight
 };
 
 struct TrainConfig {
   nn::ModelConfig model;
   std::string model_source;  // where the model config came from
-  Switches switches;
   DataConfig data;
   OptimConfig optim;
   ObjectiveConfig objective;
-  InferenceConfig inference;
+  // Every sampler key, stored with the run and exported to the model folder. "inference.t_max" left
+  // null is the objective's t_max.
+  nn::SamplerOptions inference;
   int batch_size = 64;
   int shards = 2;          // data-parallel micro-batches per step (fixes the arithmetic, not the threads)
   int64_t steps = 0;       // > 0: train this many steps ...
@@ -86,7 +75,8 @@ struct TrainConfig {
   json resolved;  // the full resolved config (model inlined), saved as config.json
 };
 
-// The defaults (also the schema checked against).
+// The defaults (also the schema checked against): every key below, once, from the structs'
+// initializers through the field table in config.cpp.
 json train_defaults();
 // Reads a config file with its includes and overrides. A "model" key holds either a model config
 // object or the path of a model config file (relative to the file that names it).

@@ -16,8 +16,7 @@ namespace fs = std::filesystem;
 
 int64_t export_model_folder(const std::string& run_dir, const std::string& out_dir, int64_t step) {
   const std::string cfg_path = (fs::path(run_dir) / "config.json").string();
-  json run = load_json_file(cfg_path);
-  if (run.contains("data")) run["data"].erase("resolved");
+  const json run = load_json_file(cfg_path);
   const TrainConfig cfg = train_config_from_json(run, cfg_path);
   nn::TddmModel model(cfg.model);
   std::vector<float> ema;
@@ -26,17 +25,10 @@ int64_t export_model_folder(const std::string& run_dir, const std::string& out_d
   const fs::path ck = step > 0 ? fs::path(run_dir) / "checkpoints" / cat("step-", step, ".h5") : fs::path(run_dir) / "checkpoint.h5";
   TDDM_CHECK(fs::exists(ck), ck.string(), ": no such checkpoint", step > 0 ? " (kept checkpoints need log.keep_every)" : "");
   load_checkpoint(ck.string(), model, ema, adam, state);
-  // The sampler's settings that the run fixes; the sampler supplies defaults for the rest.
-  const json inference = {{"steps", cfg.inference.steps},
-                          {"cfg_scale", cfg.inference.cfg_scale},
-                          {"t_max", cfg.inference.t_max},
-                          {"t_min", cfg.objective.t_min},
-                          {"asymmetric_cfg", cfg.switches.asymmetric_cfg}};
   const json config = {{"format", "tddm.model_folder"},
                        {"format_version", nn::kModelFolderVersion},
                        {"model", cfg.model.to_json()},
-                       {"inference", inference},
-                       {"switches", run["switches"]},
+                       {"inference", cfg.inference.to_json()},  // every sampler key the run fixed
                        {"diffusion", run["diffusion"]},
                        {"source", {{"run", fs::absolute(run_dir).string()}, {"step", state.step}, {"weights", "ema"}}}};
   const fs::path out(out_dir), tmp(out_dir + ".tmp." + std::to_string(::getpid()));

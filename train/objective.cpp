@@ -12,7 +12,6 @@ namespace ag = tddm::ag;
 
 Objective::Objective(const TrainConfig& cfg, std::vector<float> anchors, std::vector<float> current_pose)
     : obj_(cfg.objective),
-      sw_(cfg.switches),
       M_(cfg.model.decoder.anchors),
       N_(cfg.model.decoder.segments),
       G_(cfg.model.decoder.groups),
@@ -69,7 +68,7 @@ NoisedInputs Objective::noise(const data::SceneBatch& b, Rng& rng) const {
     // One t per group (independent noise) or one t for the whole trajectory, shared by all anchors.
     std::vector<double> tg(static_cast<size_t>(G_));
     for (int64_t g = 0; g < G_; ++g)
-      tg[g] = (g == 0 || sw_.independent_noise) ? rng.uniform(obj_.t_min, obj_.t_max) : tg[0];
+      tg[g] = (g == 0 || obj_.independent_noise) ? rng.uniform(obj_.t_min, obj_.t_max) : tg[0];
     for (int64_t m = 0; m < M_; ++m)
       for (int64_t g = 0; g < G_; ++g) in.t[(i * M_ + m) * G_ + g] = float(tg[g]);
   }

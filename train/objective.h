@@ -1,4 +1,4 @@
-// TDDM's training objective (spec section 3, the paper's Algorithm 1): anchor label k*, grouped
+// TDDM's training objective (the paper's Algorithm 1): anchor label k*, grouped
 // timesteps (independent per group, or shared), fresh Gaussian noise on every anchor, the L1 +
 // continuity + BCE loss on the model's clean-trajectory and score predictions.
 #pragma once
@@ -50,7 +50,6 @@ class Objective {
 
   nn::VpSchedule sched_;
   ObjectiveConfig obj_;
-  Switches sw_;
   int64_t M_, N_, G_, L_;
   std::vector<float> anchors_, current_;
 };

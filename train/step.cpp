@@ -4,6 +4,7 @@
 
 #include "autograd/kernels.h"
 #include "autograd/ops.h"
+#include "util/parallel.h"
 
 namespace tddm::train {
 
@@ -80,14 +81,9 @@ StepResult ShardedStep::run(const data::SceneBatch& batch, uint64_t seed, int64_
     r.finite = std::isfinite(r.loss);
     if (r.finite) tape.backward(ag::scale(t.total, w));
   };
-  // Always inside a parallel region when threads are available: kernels then run single-threaded, so
-  // the bits depend on the shards only, not on the thread count.
-  if (omp_get_max_threads() > 1) {
-#pragma omp parallel for schedule(static, 1)
-    for (int64_t s = 0; s < S; ++s) run_shard(s);
-  } else {
-    for (int64_t s = 0; s < S; ++s) run_shard(s);
-  }
+  // Always inside a parallel region: kernels then run single-threaded, so the bits depend on the
+  // shards only, not on the thread count; a shard's error reaches the caller instead of terminating.
+  parallel_for_ordered(S, 0, run_shard);
   StepResult r;
   for (const Shard& sh : out) {
     r.loss += sh.loss, r.l1 += sh.l1, r.continuity += sh.cont, r.bce += sh.bce, r.accuracy += sh.acc;

@@ -104,6 +104,7 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
   lo.augment.enabled = s.cfg.data.augment;
   lo.augment_seed = s.cfg.seed + 1;
   lo.stats = s.stats;
+  lo.input_rules.ego_state_min_speed = s.cfg.model.encoder.ego_state_min_speed;  // validation keeps it (vo = lo)
   s.loader = std::make_unique<data::Loader>(lo);
   TDDM_CHECK(s.loader->batches_per_epoch() > 0, "train: ", s.loader->num_samples(), " training samples for batch_size ",
              s.cfg.batch_size);
@@ -133,12 +134,29 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
     truncate_metrics(s.path("metrics.jsonl"), s.state.step);
   } else {
     std::filesystem::remove(s.path("metrics.jsonl"));
-    json saved = s.cfg.resolved;
-    saved["data"]["resolved"] = {{"train", s.files.train}, {"val", s.files.val}, {"stats", s.files.stats}, {"anchors", s.files.anchors}};
-    write_text_atomic(s.path("config.json"), saved.dump(2) + "\n");
+    write_text_atomic(s.path("config.json"), s.cfg.resolved.dump(2) + "\n");
+    save_run_data(s.files, s.path("files.json"));
     s.stats.save(s.path("stats.json"));
     anchors.save(s.path("anchors.h5"));
   }
+}
+
+void save_run_data(const RunData& d, const std::string& path) {
+  const json j = {{"train", d.train}, {"val", d.val}, {"stats", d.stats}, {"anchors", d.anchors}};
+  write_text_atomic(path, j.dump(2) + "\n");
+}
+
+RunData load_run_data(const std::string& path) {
+  TDDM_CHECK(file_exists(path), path, ": missing (a run folder written by tddm train holds it)");
+  const json j = load_json_file(path);
+  const json schema = {{"train", json::array()}, {"val", json::array()}, {"stats", ""}, {"anchors", ""}};
+  const json r = resolve_config(schema, j, path);
+  RunData d;
+  d.train = get<std::vector<std::string>>(r, "train", path);
+  d.val = get<std::vector<std::string>>(r, "val", path);
+  d.stats = get<std::string>(r, "stats", path);
+  d.anchors = get<std::string>(r, "anchors", path);
+  return d;
 }
 
 Trainer::~Trainer() = default;
@@ -152,7 +170,7 @@ TrainResult Trainer::run(int64_t stop_after) {
 
   auto run_validation = [&] {
     std::swap(store.values(), ema_);  // validate the EMA weights: what inference uses
-    ValMetrics v = validate(*model_, *s.objective, s.stats, s.val, cfg.seed ^ 0x5eedull, cfg.objective.t_max);
+    ValMetrics v = validate(*model_, *s.objective, s.stats, s.val, cfg.seed ^ 0x5eedull, cfg.inference.t_max);
     std::swap(store.values(), ema_);
     return v;
   };
@@ -207,9 +225,10 @@ TrainResult Trainer::run(int64_t stop_after) {
       const double norm = clip_grad_norm(store.grads(), cfg.optim.grad_clip);
       s.adam.step(store.values(), store.grads(), lr, cfg.optim);
       ema_update(ema_, store.values(), ema_decay(cfg.optim, step));
-      const double add[6] = {loss, res.l1, res.continuity, res.bce, res.accuracy, norm};
-      for (int i = 0; i < 6; ++i) s.state.running[i] += add[i];
-      ++s.state.running_count;
+      RunningSums& r = s.state.running;
+      r.loss += loss, r.l1 += res.l1, r.continuity += res.continuity, r.bce += res.bce, r.accuracy += res.accuracy;
+      r.grad_norm += norm;
+      ++r.count;
     }
     ++s.state.step;
     s.state.samples += B;
@@ -220,19 +239,18 @@ TrainResult Trainer::run(int64_t stop_after) {
 
     const bool at_end = s.state.step == s.total_steps;
     if (s.state.step % cfg.log_every == 0 || at_end) {
-      const std::vector<double>& r = s.state.running;
-      const double n = double(std::max<int64_t>(1, s.state.running_count));
-      json line = {{"step", s.state.step},        {"epoch", s.loader->state().epoch}, {"lr", lr},
-                   {"train_loss", r[0] / n},     {"train_l1", r[1] / n},           {"train_continuity", r[2] / n},
-                   {"train_bce", r[3] / n},      {"train_accuracy", r[4] / n},     {"grad_norm", r[5] / n},
-                   {"skipped", s.state.skipped}, {"samples", s.state.samples},     {"samples_per_s", sps}};
+      const RunningSums& r = s.state.running;
+      const double n = double(std::max<int64_t>(1, r.count));
+      json line = {{"step", s.state.step},          {"epoch", s.loader->state().epoch},  {"lr", lr},
+                   {"train_loss", r.loss / n},     {"train_l1", r.l1 / n},             {"train_continuity", r.continuity / n},
+                   {"train_bce", r.bce / n},       {"train_accuracy", r.accuracy / n}, {"grad_norm", r.grad_norm / n},
+                   {"skipped", s.state.skipped},   {"samples", s.state.samples},       {"samples_per_s", sps}};
       if (s.state.step % cfg.val_every == 0 || at_end) {
         last_val = run_validation();
         line.update(val_json(last_val));
       }
       metrics << line.dump() << "\n" << std::flush;
-      s.state.running.assign(6, 0.0);
-      s.state.running_count = 0;
+      s.state.running = RunningSums{};
       last_line_at_end = at_end;
     }
     if (s.state.step % cfg.checkpoint_every == 0 || at_end) checkpoint();

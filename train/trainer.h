@@ -18,6 +18,10 @@ struct RunData {
   std::vector<std::string> train, val;
   std::string stats, anchors;
 };
+// A run folder's files.json: the files a run trained on, beside its config.json (which holds the
+// configuration only), so that --resume reads the same data.
+void save_run_data(const RunData& d, const std::string& path);
+RunData load_run_data(const std::string& path);
 
 // Validation figures (trajectory errors in metres).
 struct ValMetrics {

@@ -1,10 +1,10 @@
 // Validation: the objective's loss terms at random timesteps (fixed noise), anchor classification
 // accuracy, and ADE / FDE of one model call at t_max (top-scored anchor, and min over anchors).
-#include <omp.h>
 
 #include <cmath>
 
 #include "autograd/ops.h"
+#include "util/parallel.h"
 #include "train/trainer.h"
 
 namespace tddm::train {
@@ -79,14 +79,9 @@ ValMetrics validate(nn::TddmModel& model, const Objective& objective, const data
     v.samples = int(B);
   };
   const int64_t nb = int64_t(batches.size());
-  // Always inside a parallel region when threads are available: kernels then run single-threaded, so
-  // the figures do not depend on the thread count.
-  if (omp_get_max_threads() > 1) {
-#pragma omp parallel for schedule(dynamic, 1)
-    for (int64_t bi = 0; bi < nb; ++bi) one(bi);
-  } else {
-    for (int64_t bi = 0; bi < nb; ++bi) one(bi);
-  }
+  // Always inside a parallel region: kernels then run single-threaded, so the figures do not depend on
+  // the thread count.
+  parallel_for_ordered(nb, 0, one);
   ValMetrics v;
   for (const ValMetrics& p : per) {
     v.samples += p.samples, v.loss += p.loss, v.l1 += p.l1, v.continuity += p.continuity, v.bce += p.bce;

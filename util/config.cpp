@@ -54,7 +54,7 @@ bool compatible(const json& value, const json& schema) {
   return false;
 }
 
-json load_rec(const std::string& path, int depth) {
+json load_rec(const std::string& path, int depth, const std::function<void(json&, const std::string&)>& per_file) {
   if (depth > 16) fail(path, ": include nesting deeper than 16 (a cycle?)");
   std::ifstream in(path);
   if (!in) fail(path, ": cannot open config file");
@@ -65,6 +65,7 @@ json load_rec(const std::string& path, int depth) {
     fail(path, ": invalid JSON: ", e.what());
   }
   if (!doc.is_object()) fail(path, ": a config file must hold a JSON object");
+  if (per_file) per_file(doc, path);
   if (!doc.contains("include")) return doc;
   json includes = doc["include"];
   doc.erase("include");
@@ -76,7 +77,7 @@ json load_rec(const std::string& path, int depth) {
     if (!inc.is_string()) fail(path, ": key 'include' must hold paths");
     auto p = std::filesystem::path(inc.get<std::string>());
     if (p.is_relative()) p = dir / p;
-    merge_into(merged, load_rec(p.string(), depth + 1));
+    merge_into(merged, load_rec(p.string(), depth + 1, per_file));
   }
   merge_into(merged, doc);
   return merged;
@@ -84,7 +85,11 @@ json load_rec(const std::string& path, int depth) {
 
 }  // namespace
 
-json load_json_file(const std::string& path) { return load_rec(path, 0); }
+json load_json_file(const std::string& path) { return load_rec(path, 0, {}); }
+
+json load_json_file(const std::string& path, const std::function<void(json&, const std::string&)>& per_file) {
+  return load_rec(path, 0, per_file);
+}
 
 void merge_into(json& base, const json& overlay) {
   if (!base.is_object() || !overlay.is_object()) {

@@ -4,6 +4,7 @@
 #pragma once
 #include <nlohmann/json.hpp>
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,9 @@ using json = nlohmann::json;
 // Reads a JSON file; a top-level "include" (a path or a list of paths, relative to this file) is read
 // first and this file's keys are merged over it. Errors name the file (and the line for parse errors).
 json load_json_file(const std::string& path);
+// The same, with per_file(doc, its path) applied to each file's own keys before they are merged (so
+// that paths inside a file can be resolved relative to it).
+json load_json_file(const std::string& path, const std::function<void(json&, const std::string&)>& per_file);
 
 // Parses "a.b.c=value": value is read as JSON when it parses (numbers, true, [1,2]), else as a string.
 void apply_override(json& config, const std::string& assignment);

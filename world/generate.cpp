@@ -19,6 +19,7 @@
 #include "sim/metrics.h"
 #include "util/error.h"
 #include "util/files.h"
+#include "util/parallel.h"
 #include "util/progress.h"
 #include "util/rng.h"
 #include "util/threads.h"
@@ -355,9 +356,7 @@ GenerateReport generate_dataset(const GenerateOptions& opt) {
     Block b;
     b.results.resize(n);
     b.samples.resize(n);
-    std::vector<std::string> errors(n);
-#pragma omp parallel for schedule(dynamic, 1)
-    for (int64_t i = 0; i < n; ++i) {
+    parallel_for_ordered(n, 0, [&](int64_t i) {
       const int64_t idx = b0 + i;
       try {
         b.results[i] = generate_scenario(scenario_seed(opt.seed, idx), types[idx % int64_t(types.size())], scenario_id(opt.seed, idx));
@@ -365,12 +364,10 @@ GenerateReport generate_dataset(const GenerateOptions& opt) {
           for (int64_t f : data::sample_frames(b.results[i].scenario, opt.scene_every))
             b.samples[i].push_back(data::scene_from_log(b.results[i].scenario, f));
       } catch (const std::exception& e) {
-        errors[i] = cat("scenario ", scenario_id(opt.seed, idx), ": ", e.what());
+        fail("scenario ", scenario_id(opt.seed, idx), ": ", e.what());
       }
       bar.advance();
-    }
-    for (const std::string& e : errors)
-      if (!e.empty()) fail(e);
+    });
     writer.push(std::move(b));
   }
   writer.close();

@@ -95,6 +95,21 @@ TEST(Augment, StateDropoutZeroesTheKinematicsOnly) {
   EXPECT_NEAR(share_applied(before, 2000, [&](SceneSample& t) { return drop_ego_state(t, opt, a); }), 0.3, 0.04);
 }
 
+TEST(Augment, SlowEgoStateIsHiddenLikeDropoutAndFastIsKept) {
+  SceneSample slow = straight_sample(1.2f, 0.4f), fast = straight_sample(2.5f, 0.4f), sideways = straight_sample(0, 0);
+  sideways.ego_current_state[5] = 2.5f;  // the speed is the norm of (vx, vy), not vx alone
+  const SceneSample slow_before = slow, fast_before = fast;
+  EXPECT_FALSE(hide_slow_ego_state(slow, 0.0));  // 0: the rule is off
+  EXPECT_EQ(slow.ego_current_state, slow_before.ego_current_state);
+  EXPECT_TRUE(hide_slow_ego_state(slow, 2.0));
+  for (int c = 0; c < 4; ++c) EXPECT_EQ(slow.ego_current_state[c], slow_before.ego_current_state[c]) << c;
+  for (int c = 4; c < 10; ++c) EXPECT_EQ(slow.ego_current_state[c], 0.0f) << c;
+  EXPECT_EQ(slow.ego_agent_future, slow_before.ego_agent_future);  // the label stays the expert's
+  EXPECT_FALSE(hide_slow_ego_state(fast, 2.0));
+  EXPECT_EQ(fast.ego_current_state, fast_before.ego_current_state);
+  EXPECT_FALSE(hide_slow_ego_state(sideways, 2.0));
+}
+
 TEST(Augment, QuinticReproducesPolynomialMotionExactly) {
   // With zero noise the refined first 2 s must equal the logged ones: the quintic through a
   // constant-acceleration path (central differences are exact for quadratics) is that path.

@@ -227,6 +227,24 @@ TEST_F(LoaderTest, NormalizesWithStatsAndBuildsTargets) {
   EXPECT_FLOAT_EQ(b.ego_current_state[0], -0.5f);  // DP's x mean 10 on x = 0
 }
 
+TEST_F(LoaderTest, InputRulesReachEveryBatch) {
+  // Samples 0..2 move at 2, 3, 4 m/s: with the ego state hidden below 3.5 m/s, 0 and 1 lose it in
+  // training batches and in get() alike, 2 keeps it.
+  LoaderOptions o = options(1);
+  o.input_rules.ego_state_min_speed = 3.5;
+  Loader l(o);
+  const SceneBatch g = l.get({0, 1, 2});
+  EXPECT_FLOAT_EQ(g.ego_current_state[4], 0.0f);
+  EXPECT_FLOAT_EQ(g.ego_current_state[kEgoCols + 4], 0.0f);
+  EXPECT_FLOAT_EQ(g.ego_current_state[2 * kEgoCols + 4], 4.0f);
+  EXPECT_FLOAT_EQ(g.ego_future_traj[0], 0.2f);  // the target is untouched (sample 0: x = 2 * 0.1)
+  for (const SceneBatch& b : epoch(l))
+    for (int j = 0; j < b.size; ++j) {
+      const float vx = b.ego_current_state[size_t(j) * kEgoCols + 4];
+      EXPECT_TRUE(b.index[j] < 2 ? vx == 0.0f : vx == float(2 + b.index[j])) << b.index[j];
+    }
+}
+
 TEST_F(LoaderTest, WorkerErrorsReachTheConsumer) {
   hid_t f = H5Fopen(b_.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
   hid_t ds = H5Dopen2(f, "lanes", H5P_DEFAULT);

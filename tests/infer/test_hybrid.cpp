@@ -88,7 +88,7 @@ TEST(Hybrid, PlansAndCountsWhoseProposalWasChosen) {
   EXPECT_EQ(c["centreline_chosen"], 0.0);
   // uncomfortable_chosen counts the call exactly when the returned proposal failed its comfort check.
   const int chosen = model_only.scorer().chosen();
-  const double failed = chosen >= 0 && model_only.scorer().proposals()[size_t(chosen)].metric[5] == 0 ? 1.0 : 0.0;
+  const double failed = chosen >= 0 && model_only.scorer().proposals()[size_t(chosen)].metric.comfort == 0 ? 1.0 : 0.0;
   EXPECT_EQ(c["uncomfortable_chosen"], failed);
 
   infer::HybridPlanner with_pdm(kModel, {"centreline=true", "model_score_weight=2"});
@@ -134,10 +134,10 @@ TEST(Hybrid, BadSettingsNameTheKey) {
   };
   EXPECT_NE(message({"centreline_x=true"}).find("centreline_x"), std::string::npos);
   EXPECT_NE(message({"speed_factors=[0.0]"}).find("speed_factors"), std::string::npos);
-  EXPECT_NE(message({"infer.keep=3"}).find("anchors"), std::string::npos);
+  EXPECT_NE(message({"inference.keep=3"}).find("anchors"), std::string::npos);
   EXPECT_NE(message({"anchors=-1"}).find("anchors"), std::string::npos);
   EXPECT_NE(message({"pdm.headway=\"x\""}).find("headway"), std::string::npos);
-  EXPECT_EQ(message({"infer.cfg_scale=1.5", "pdm.lateral_offsets=[0.0]"}), "");
+  EXPECT_EQ(message({"inference.cfg_scale=1.5", "pdm.lateral_offsets=[0.0]"}), "");
   // The scorer's keys reach it.
   infer::HybridPlanner tuned(kModel, {"pdm.comfort_history=20", "anchors=3"});
   EXPECT_EQ(tuned.params().pdm.comfort_history, 20);

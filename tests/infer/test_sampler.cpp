@@ -257,11 +257,11 @@ TEST(Planner, FixedNoiseGivesTheSamePlanTwiceAndFoldersReloadExactly) {
   EXPECT_EQ(a.first_scores.size(), 10u);
   EXPECT_EQ(a.first_predictions.size(), 10u);
   // Overrides reach the sampler; unknown keys are errors naming them.
-  TddmPlanner three(dir, {"infer.steps=3", "infer.cfg_scale=1.5"});
+  TddmPlanner three(dir, {"inference.steps=3", "inference.cfg_scale=1.5"});
   EXPECT_EQ(three.folder().sampler.steps, 3);
   EXPECT_EQ(three.plan_sample(s).trace.calls.size(), 3u);
   try {
-    TddmPlanner bad(dir, {"infer.stpes=3"});
+    TddmPlanner bad(dir, {"inference.stpes=3"});
     FAIL();
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("stpes"), std::string::npos) << e.what();

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <unistd.h>
 
 #include "data/features.h"
 #include "data/scenario_types.h"
@@ -82,4 +83,28 @@ TEST(ShippedModels, EveryFolderLoadsAndPlansItsCheckSceneAsCommitted) {
   if (std::getenv("TDDM_RECORD_CHECK") == nullptr) {
     EXPECT_GE(checked, 1);
   }
+}
+
+// encoder.ego_state_min_speed is applied on the way into the model at inference, as in training:
+// with it (5 m/s here), an ego rolling at 4 m/s plans exactly as one standing still; without it the
+// shipped model (which reads its speed) plans differently.
+TEST(ShippedModels, SlowEgoStateIsHiddenAtInferenceWhenTheModelSaysSo) {
+  const fs::path src = kModels / "tddm-world";
+  const fs::path dir = fs::temp_directory_path() / ("tddm_test_rules_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::copy(src, dir, fs::copy_options::recursive);
+  json cfg = load_json_file((dir / "config.json").string());
+  cfg["model"]["encoder"]["ego_state_min_speed"] = 5.0;
+  write_text_atomic((dir / "config.json").string(), cfg.dump(2));
+
+  data::SceneSample rolling = scene_of({13013, "starting_right_turn", 40}), standing = rolling;
+  std::fill(rolling.ego_current_state.begin() + 4, rolling.ego_current_state.begin() + 10, 0.0f);
+  std::fill(standing.ego_current_state.begin() + 4, standing.ego_current_state.begin() + 10, 0.0f);
+  rolling.ego_current_state[4] = 4.0f, rolling.ego_current_state[6] = 0.3f;
+
+  auto end_x = [](infer::TddmPlanner& p, const data::SceneSample& s) { return p.plan_sample(s).plan[79].x; };
+  infer::TddmPlanner with_rule(dir.string()), without(src.string());
+  EXPECT_EQ(end_x(with_rule, rolling), end_x(with_rule, standing));
+  EXPECT_GT(std::abs(end_x(without, rolling) - end_x(without, standing)), 1.0);
+  fs::remove_all(dir);
 }

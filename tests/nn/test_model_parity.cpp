@@ -15,7 +15,9 @@ using namespace tddm::nn;
 
 namespace {
 
-constexpr double kAtol = 1e-6, kRtol = 1e-4;
+// float32 against float32 PyTorch: AVX-512 and AVX2 builds sum GEMMs in different orders (an Intel
+// Xeon with AVX-512 lands 1.3e-6 from torch on one gradient element of 1.2e-3 in "channel_shared").
+constexpr double kAtol = 2e-6, kRtol = 1e-4;
 const std::string kDir = std::string(TDDM_SOURCE_DIR) + "/tests/reference/fixtures/";
 
 const char* kCases[] = {"channel_td", "sequence_td", "channel_shared", "sequence_shared", "n1_g1",

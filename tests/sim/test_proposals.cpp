@@ -132,7 +132,7 @@ TEST(PlanWith, ThePriorAsAWeightedTermInsideTheMultipliers) {
   pdm.plan_with(snap, {{slow, 0.9}, {fast, 0.1}}, {false, 50.0});
   EXPECT_EQ(pdm.chosen(), 0);
   const auto& p = pdm.proposals();
-  const double expected = (5 * p[0].metric[3] + 5 * p[0].metric[4] + 2 * p[0].metric[5] + 50.0) / 62.0;
+  const double expected = (5 * p[0].metric.progress + 5 * p[0].metric.ttc + 2 * p[0].metric.comfort + 50.0) / 62.0;
   EXPECT_NEAR(p[0].score, expected, 1e-12);
   // A favoured proposal that leaves the road (4 m/s to the left: off the two-lane road in 2 s) scores 0.
   const Trajectory off_road = straight_plan(snap.ego(), 10, 4.0);
@@ -163,13 +163,13 @@ TEST(PlanWith, ComfortWeightTradesProgressForComfort) {
   for (PdmClosedPlanner* pdm : {&light_pdm, &heavy_pdm}) {
     pdm->reset(s);
     pdm->plan_with(snap, {{hard, 0.5}, {steady, 0.5}}, {false, 0.0});
-    EXPECT_EQ(pdm->proposals()[0].metric[5], 0.0);  // 5 m/s^2 fails the comfort check ...
-    EXPECT_EQ(pdm->proposals()[1].metric[5], 1.0);
+    EXPECT_EQ(pdm->proposals()[0].metric.comfort, 0.0);  // 5 m/s^2 fails the comfort check ...
+    EXPECT_EQ(pdm->proposals()[1].metric.comfort, 1.0);
   }
   EXPECT_EQ(light_pdm.chosen(), 0);  // ... but wins on progress at PDM-Closed's weight 2
   EXPECT_EQ(heavy_pdm.chosen(), 1);
   const auto& p = heavy_pdm.proposals();
-  EXPECT_NEAR(p[1].score, (5 * p[1].metric[3] + 5 * p[1].metric[4] + 10.0) / 20.0, 1e-12);
+  EXPECT_NEAR(p[1].score, (5 * p[1].metric.progress + 5 * p[1].metric.ttc + 10.0) / 20.0, 1e-12);
 }
 
 TEST(PlanWith, ConsistencyWithThePreviousChoiceAsAWeightedTerm) {
@@ -190,7 +190,7 @@ TEST(PlanWith, ConsistencyWithThePreviousChoiceAsAWeightedTerm) {
   const auto& p = with.proposals();
   EXPECT_GT(p[1].consistency, 0.5);
   EXPECT_LT(p[0].consistency, p[1].consistency);
-  const double expected = (5 * p[1].metric[3] + 5 * p[1].metric[4] + 2 * p[1].metric[5] + 50 * p[1].consistency) / 62.0;
+  const double expected = (5 * p[1].metric.progress + 5 * p[1].metric.ttc + 2 * p[1].metric.comfort + 50 * p[1].consistency) / 62.0;
   EXPECT_NEAR(p[1].score, expected, 1e-12);
   // ... so a heavy consistency weight keeps it, where PDM-Closed's own rule takes the faster one.
   EXPECT_EQ(with.chosen(), 1);

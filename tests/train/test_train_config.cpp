@@ -52,14 +52,26 @@ TEST(TrainConfig, ErrorsNameTheKey) {
   j["batch_size"] = "64";
   expect_error(j, "batch_size");
   j = minimal();
-  j["switches"] = {{"tokenization", 3}};
-  expect_error(j, "switches.tokenization");
+  j["model"] = {{"decoder", {{"segments", 3}}}};
+  expect_error(j, "decoder.segments");
   j = minimal();
-  j["switches"] = {{"tokenization", 4}, {"groups", 3}};
-  expect_error(j, "switches.groups");
+  j["model"] = {{"decoder", {{"segments", 4}, {"groups", 3}}}};
+  expect_error(j, "decoder.groups");
   j = minimal();
-  j["switches"] = {{"tokenization", 4}, {"groups", 1}, {"asymmetric_cfg", true}};
-  expect_error(j, "asymmetric_cfg");
+  j["switches"] = {{"tokenization", 4}};  // the old spelling names its replacements
+  expect_error(j, "model.decoder.segments");
+  j = minimal();
+  j["inference"] = {{"steps", 0}};
+  expect_error(j, "key 'inference.steps' must be >= 1, got 0");
+  j = minimal();
+  j["inference"] = {{"cfg_sacle", 1.5}};
+  expect_error(j, "inference.cfg_sacle");
+  j = minimal();
+  j["inference"] = {{"final", "last"}};
+  expect_error(j, "inference.final");
+  j = minimal();
+  j["optimizer"] = {{"schedule", "linear"}};
+  expect_error(j, "key 'optimizer.schedule' must be one of \"constant\", \"cosine\", got \"linear\"");
   j = minimal();
   j["data"] = json::object();
   expect_error(j, "data.generate.scenarios");
@@ -94,7 +106,34 @@ TEST(TrainConfig, ModelIncludeLaysKeysOverTheFile) {
   expect_error(j, "model.include");
 }
 
-// Table 2's rows: each preset sets exactly its switches, and the model and the timesteps follow them.
+// Every sampler key is stored with a run (not only the three the old config knew), once.
+TEST(TrainConfig, RunStoresEverySamplerKey) {
+  json j = minimal();
+  j["inference"] = {{"cfg_scale", 1.75}, {"far_term", "anchor"}, {"keep", 3}};
+  j["diffusion"] = {{"t_max", 0.9}};
+  const TrainConfig c = train_config_from_json(j, "run.json");
+  EXPECT_DOUBLE_EQ(c.inference.cfg_scale, 1.75);
+  EXPECT_EQ(c.inference.far_term, "anchor");
+  EXPECT_EQ(c.inference.keep, 3);
+  EXPECT_DOUBLE_EQ(c.inference.t_max, 0.9);  // left null: the objective's
+  EXPECT_EQ(c.resolved["inference"], c.inference.to_json());
+  EXPECT_EQ(c.resolved["inference"].size(), nn::SamplerOptions{}.to_json().size());
+  // The resolved config reads back to the same run.
+  EXPECT_EQ(train_config_from_json(c.resolved, "config.json").resolved, c.resolved);
+}
+
+// The model file decides the decoder: nothing overwrites it (the old switches did, silently).
+TEST(TrainConfig, ModelFileDecidesTheDecoder) {
+  json j = minimal();
+  j["model"] = {{"decoder", {{"segments", 8}, {"groups", 2}}}};
+  EXPECT_EQ(train_config_from_json(j, "run.json").model.decoder.segments, 8);
+  j["model"] = {{"decoder", {{"segments", 1}}}};  // untokenized: one group, whatever groups says
+  const TrainConfig one = train_config_from_json(j, "run.json");
+  EXPECT_EQ(one.model.decoder.groups, 1);
+  EXPECT_EQ(one.resolved["model"]["decoder"]["groups"], 1);
+}
+
+// Table 2's rows: each preset sets exactly its keys, and the model and the timesteps follow them.
 TEST(Ablation, PresetsChangeExactlyTheirSwitches) {
   struct Row {
     int tokenization;
@@ -110,13 +149,13 @@ TEST(Ablation, PresetsChangeExactlyTheirSwitches) {
     EXPECT_EQ(c.model.decoder.segments, r.tokenization);
     EXPECT_EQ(c.model.decoder.groups, r.tokenization == 1 ? 1 : 2);
     EXPECT_EQ(c.model.decoder.td_adaln, r.td);
-    EXPECT_EQ(c.switches.independent_noise, r.independent);
-    EXPECT_EQ(c.switches.asymmetric_cfg, r.asymmetric);
-    EXPECT_EQ(c.resolved["switches"]["asymmetric_cfg"], r.asymmetric);  // stored with the run
+    EXPECT_EQ(c.objective.independent_noise, r.independent);
+    EXPECT_EQ(c.inference.asymmetric_cfg, r.asymmetric);
+    EXPECT_EQ(c.resolved["inference"]["asymmetric_cfg"], r.asymmetric);  // stored with the run
     // Everything else is the small config's.
     json a = c.resolved, b = base.resolved;
     for (json* x : {&a, &b}) {
-      x->erase("switches"), x->erase("out");
+      x->erase("out"), (*x)["diffusion"].erase("independent_noise"), (*x)["inference"].erase("asymmetric_cfg");
       (*x)["model"]["decoder"].erase("segments"), (*x)["model"]["decoder"].erase("groups"), (*x)["model"]["decoder"].erase("td_adaln");
     }
     EXPECT_EQ(a.dump(), b.dump());

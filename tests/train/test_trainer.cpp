@@ -124,7 +124,7 @@ TEST(Export, FolderHoldsTheEmaWeightsBitExactly) {
   const infer::ModelFolder f = infer::load_model_folder(folder);
   EXPECT_EQ(f.model->params().store().values(), t.ema());
   EXPECT_EQ(f.model_config.to_json(), cfg.model.to_json());
-  EXPECT_EQ(f.sampler.asymmetric_cfg, cfg.switches.asymmetric_cfg);
+  EXPECT_EQ(f.sampler.to_json(), cfg.inference.to_json());  // every sampler key travels
   EXPECT_EQ(f.anchors.k, cfg.model.decoder.anchors);
   // Exporting again over it replaces it whole.
   EXPECT_EQ(train::export_model_folder(run, folder), 10);
