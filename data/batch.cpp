@@ -28,14 +28,6 @@ const std::vector<float>* SceneBatch::key(const std::string& name) const {
   return nullptr;
 }
 
-namespace {
-size_t elements(const SceneKey& k) {
-  size_t n = 1;
-  for (int d : k.shape) n *= size_t(d);
-  return n;
-}
-}  // namespace
-
 SceneBatch empty_batch(int size) {
   SceneBatch b;
   b.size = size;

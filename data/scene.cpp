@@ -20,14 +20,6 @@ const std::vector<SceneKey>& scene_keys() {
   return keys;
 }
 
-namespace {
-size_t elements(const SceneKey& k) {
-  size_t n = 1;
-  for (int d : k.shape) n *= size_t(d);
-  return n;
-}
-}  // namespace
-
 SceneSample SceneSample::zeros() {
   SceneSample s;
   for (const SceneKey& k : scene_keys()) {

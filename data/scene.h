@@ -14,7 +14,14 @@ struct SceneKey {
   bool is_bool;            // stored as uint8
 };
 
-// Sizes of section 1.
+// Values per sample of a key: the product of its shape.
+inline size_t elements(const SceneKey& k) {
+  size_t n = 1;
+  for (int d : k.shape) n *= size_t(d);
+  return n;
+}
+
+// Sizes of the scene tensors (docs/scene-tensors.md).
 constexpr int kAgents = 32, kPast = 21, kAgentCols = 11;
 constexpr int kFuture = 80;
 constexpr int kStatic = 5, kStaticCols = 10;

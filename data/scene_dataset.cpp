@@ -21,11 +21,6 @@ int64_t now_ns() {
       .count();
 }
 
-size_t elements(const SceneKey& k) {
-  size_t n = 1;
-  for (int d : k.shape) n *= size_t(d);
-  return n;
-}
 
 h5::Dims row_shape(const SceneKey& k) { return h5::Dims(k.shape.begin(), k.shape.end()); }
 

@@ -11,14 +11,6 @@
 
 namespace tddm::data {
 
-namespace {
-size_t elements(const SceneKey& k) {
-  size_t n = 1;
-  for (int d : k.shape) n *= size_t(d);
-  return n;
-}
-}  // namespace
-
 void check_sample(const SceneSample& s, const std::string& where) {
   const std::string who = cat(where, ": sample of scenario '", s.scenario_id, "' frame ", s.frame_index);
   for (const SceneKey& k : scene_keys()) {

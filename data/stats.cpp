@@ -205,11 +205,6 @@ ChunkMoments empty_moments() {
   return m;
 }
 
-size_t elements(const SceneKey& k) {
-  size_t n = 1;
-  for (int d : k.shape) n *= size_t(d);
-  return n;
-}
 
 size_t key_index(const char* name) {
   const auto& keys = scene_keys();

@@ -1,4 +1,4 @@
-// The deployable model folder (written by `tddm export`, tools/cmd_export.cpp; read by `tddm plan`, `tddm simulate --planner
+// The deployable model folder (written by `tddm export`, cli/cmd_export.cpp; read by `tddm plan`, `tddm simulate --planner
 // tddm`, `tddm evaluate` and `tddm bench plan`):
 //   model.safetensors  EMA weights, the model config in its metadata
 //   config.json        {"model": ..., "inference": ..., "diffusion": ..., "source": ...}

@@ -31,7 +31,7 @@ $T anchors --data "$D/world_train/scenes.h5" --stats "$D/stats.json" --k 20 --se
 stamp "training (wall-clock limit in configs/demo/train.json)"
 $T train --config configs/demo/train.json --out "$D/run" data.stats="$D/stats.json" data.anchors="$D/anchors.h5" \
   data.train="[\"$D/world_train/scenes.h5\"]" data.val="[\"$D/world_val/scenes.h5\"]" "${EXTRA[@]}"
-$T export --checkpoint "$D/run" --out "$D/model"
+$T export --run "$D/run" --out "$D/model"
 
 stamp "open-loop evaluation"
 $T evaluate --model "$D/model" --scenes "$D/world_val/scenes.h5" --out "$D/open_loop" --jobs 2 > "$D/open_loop.txt"

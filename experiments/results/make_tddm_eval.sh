@@ -8,7 +8,7 @@
 #
 # SPLITS: comma-separated split names of experiments/splits (val14,test14-random,test14-hard). Splits and
 # baseline runs live in runs/baselines (built when missing; every run is deterministic, so reusing
-# them reproduces the same numbers). VAL_SCENES (environment) picks the open-loop validation scenes
+# them reproduces the same numbers; REUSE_TDDM=1 also keeps finished TDDM runs of the same MODEL_DIR). VAL_SCENES (environment) picks the open-loop validation scenes
 # (default: the world recipe's validation set, every VAL_EVERY-th sample). Example:
 #   experiments/results/make_tddm_eval.sh models/tddm-world val14,test14-random,test14-hard \
 #       experiments/results/tddm_world.md
@@ -28,6 +28,7 @@ PY=${TDDM_PYTHON:-.venv/bin/python}
 [ -x "$TDDM" ] || { echo "make_tddm_eval: no $TDDM (build it first)" >&2; exit 1; }
 [ -f "$MODEL/config.json" ] || { echo "make_tddm_eval: no model folder $MODEL (tddm export)" >&2; exit 1; }
 mkdir -p "$WORK"
+same_model() { cmp -s "$1/model.safetensors" "$MODEL/model.safetensors" && cmp -s "$1/config.json" "$MODEL/config.json"; }
 
 for split in ${SPLITS//,/ }; do
   [ -f "$BASE/splits/$split/scenarios.h5" ] || "$TDDM" split --name "$split" --out "$BASE/splits/$split" --jobs "$JOBS"
@@ -37,8 +38,12 @@ for split in ${SPLITS//,/ }; do
         "$TDDM" simulate --planner "$p" --scenarios "$BASE/splits/$split/scenarios.h5" --mode "$mode" \
           --out "$BASE/$split/$p-$mode" --jobs "$JOBS" > /dev/null
     done
-    "$TDDM" simulate --planner tddm --model "$MODEL" --scenarios "$BASE/splits/$split/scenarios.h5" --mode "$mode" \
-      --out "$WORK/$split/tddm-$mode" --jobs "$JOBS" --renders 4 > /dev/null
+    SUM="$WORK/$split/tddm-$mode/summary.json"
+    # REUSE_TDDM=1 keeps a finished run whose model folder holds the same weights and config (runs are
+    # deterministic, so it is the run this model gives).
+    [ "${REUSE_TDDM:-0}" = 1 ] && [ -f "$SUM" ] && same_model "$("$PY" -c "import json,sys;print(json.load(open(sys.argv[1]))['model'])" "$SUM")" ||
+      "$TDDM" simulate --planner tddm --model "$MODEL" --scenarios "$BASE/splits/$split/scenarios.h5" --mode "$mode" \
+        --out "$WORK/$split/tddm-$mode" --jobs "$JOBS" --renders 4 > /dev/null
     echo "make_tddm_eval: $split $mode done"
   done
 done

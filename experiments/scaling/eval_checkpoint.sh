@@ -16,8 +16,8 @@ DEV=runs/baselines/splits/dev/scenarios.h5
 TDDM=build/tddm
 OUT=$RUN/eval-$STEP
 [ -f "$DEV" ] || "$TDDM" split --name dev --out runs/baselines/splits/dev --jobs "$JOBS"
-if [ "$STEP" = last ]; then "$TDDM" export --checkpoint "$RUN" --out "$OUT/model"
-else "$TDDM" export --checkpoint "$RUN" --step "$STEP" --out "$OUT/model"; fi
+if [ "$STEP" = last ]; then "$TDDM" export --run "$RUN" --out "$OUT/model"
+else "$TDDM" export --run "$RUN" --step "$STEP" --out "$OUT/model"; fi
 for mode in $MODES; do
   "$TDDM" simulate --planner tddm --model "$OUT/model" --scenarios "$DEV" --mode "$mode" --out "$OUT/dev-$mode" \
     --jobs "$JOBS" --renders 6 > /dev/null

@@ -28,7 +28,7 @@ def main():
     scenes = os.path.join(world, "scenes.h5")
     run(tddm, "train", "--config", "configs/train/tiny.json", "--out", run_dir, "steps=20", 'data.train=["%s"]' % scenes,
         "data.generate.val_scenarios=0", "log.val_every=20", "log.every=10", "data.val_samples=16", "log.progress=false")
-    run(tddm, "export", "--checkpoint", run_dir, "--out", model)
+    run(tddm, "export", "--run", run_dir, "--out", model)
     trace = os.path.join(tmp, "trace.h5")
     run(tddm, "plan", "--model", model, "--scenes", scenes, "--index", "5", "--trace", trace)
     sys.exit(subprocess.run([sys.executable, os.path.join(ROOT, "tools", "load_in_pytorch.py"), model, "--trace", trace]).returncode)

@@ -47,7 +47,7 @@ expect_error(["train", "--config", write("t2.json", {"data": {"train": ["/nonexi
                                                      "out": os.path.join(TMP, "run_missing")})],
              "/nonexistent", "missing data file")
 out = os.path.join(TMP, "exported")
-expect_error(["export", "--checkpoint", "/nonexistent/run", "--out", out], "/nonexistent/run", "missing run folder")
+expect_error(["export", "--run", "/nonexistent/run", "--out", out], "/nonexistent/run", "missing run folder")
 expect_error(["split", "--name", "val14", "--out", os.path.join(TMP, "v"), "--world-version", "0"], "world version '0'",
              "a world version this build does not make")
 if os.path.exists(out):
@@ -86,12 +86,12 @@ else:
 # Kept checkpoints, fine-tuning from the exported folder, and its errors.
 if "resume" not in failures and "SIGINT" not in failures:
     model_dir = os.path.join(TMP, "model")
-    r = run("export", "--checkpoint", run_dir, "--out", model_dir)
+    r = run("export", "--checkpoint", run_dir, "--out", model_dir)  # the old name of --run still works
     ok = r.returncode == 0 and json.load(open(os.path.join(model_dir, "config.json")))["format_version"] == 1
     print("%s export writes a versioned model folder" % ("ok  " if ok else "FAIL"))
     if not ok:
         failures.append("export")
-    expect_error(["export", "--checkpoint", run_dir, "--out", os.path.join(TMP, "m2"), "--step", "7"], "step-7.h5",
+    expect_error(["export", "--run", run_dir, "--out", os.path.join(TMP, "m2"), "--step", "7"], "step-7.h5",
                  "export of a step that was not kept")
     tuned = os.path.join(TMP, "tuned")
     r = run("train", "--config", "configs/train/tiny.json", "--init", model_dir, "--out", tuned, 'data.train=["%s"]' % scenes,

@@ -14,8 +14,8 @@
 #include "data/scenario_io.h"
 #include "sim/registry.h"
 #include "sim/simulator.h"
-#include "tools/bench_util.h"
-#include "tools/cli.h"
+#include "cli/bench_util.h"
+#include "cli/cli.h"
 #include "util/error.h"
 
 namespace tddm::cli {

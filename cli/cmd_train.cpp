@@ -5,7 +5,7 @@
 
 #include "data/anchors.h"
 #include "data/stats.h"
-#include "tools/cli.h"
+#include "cli/cli.h"
 #include "train/trainer.h"
 #include "util/files.h"
 #include "world/generate.h"

@@ -3,7 +3,7 @@
 
 #include "nn/model.h"
 #include "nn/scene_buffers.h"
-#include "tools/cli.h"
+#include "cli/cli.h"
 #include "train/config.h"
 
 namespace tddm::cli {

@@ -1,19 +1,28 @@
 // tddm export: a training run's checkpoint -> the deployable model folder (train/export.h).
 #include <cstdio>
 
-#include "tools/cli.h"
+#include "cli/cli.h"
 #include "train/export.h"
+#include "util/error.h"
 
 namespace tddm::cli {
 
 void add_export_commands(CLI::App& app) {
   static std::string run, out;
   static int64_t step = 0;
+  static std::string legacy_run;
   auto* cmd = app.add_subcommand("export", "write the deployable model folder from a training run's checkpoint");
-  cmd->add_option("--checkpoint", run, "training run folder (with checkpoint.h5)")->required();
+  cmd->add_option("--run", run, "training run folder (with config.json and checkpoint.h5)");
+  cmd->add_option("--checkpoint", legacy_run, "the old name of --run (deprecated)");
   cmd->add_option("--out", out, "model folder to write")->required();
   cmd->add_option("--step", step, "a kept checkpoint (checkpoints/step-N.h5, log.keep_every) instead of the latest");
   cmd->callback([] {
+    if (!legacy_run.empty()) {
+      std::fprintf(stderr, "tddm export: --checkpoint is now --run (it names the run folder)\n");
+      TDDM_CHECK(run.empty() || run == legacy_run, "tddm export: give --run once (--checkpoint is its old name)");
+      run = legacy_run;
+    }
+    TDDM_CHECK(!run.empty(), "tddm export: --run RUN_DIR is required (see tddm export --help)");
     const int64_t exported = train::export_model_folder(run, out, step);
     std::printf("exported step %lld of %s (EMA weights) to %s\n", (long long)exported, run.c_str(), out.c_str());
   });

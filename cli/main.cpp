@@ -3,7 +3,7 @@
 
 #include "infer/hybrid.h"
 #include "infer/planner.h"
-#include "tools/cli.h"
+#include "cli/cli.h"
 #include "util/error.h"
 
 int main(int argc, char** argv) {

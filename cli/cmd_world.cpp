@@ -13,7 +13,7 @@
 #include "data/render.h"
 #include "data/scenario_io.h"
 #include "data/scenario_types.h"
-#include "tools/cli.h"
+#include "cli/cli.h"
 #include "util/error.h"
 #include "util/files.h"
 #include "util/parallel.h"

@@ -13,7 +13,7 @@
 #include "infer/plan_svg.h"
 #include "infer/planner.h"
 #include "infer/probe.h"
-#include "tools/cli.h"
+#include "cli/cli.h"
 #include "util/files.h"
 #include "util/h5.h"
 #include "util/parallel.h"

@@ -8,7 +8,7 @@
 
 #include "autograd/kernels.h"
 #include "autograd/ops.h"
-#include "tools/bench_util.h"
+#include "cli/bench_util.h"
 #include "util/rng.h"
 #include "util/threads.h"
 

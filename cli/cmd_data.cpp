@@ -14,8 +14,8 @@
 #include "data/scenario_io.h"
 #include "data/scene_dataset.h"
 #include "data/stats.h"
-#include "tools/bench_util.h"
-#include "tools/cli.h"
+#include "cli/bench_util.h"
+#include "cli/cli.h"
 #include "util/error.h"
 #include "util/parallel.h"
 #include "util/progress.h"
@@ -220,7 +220,7 @@ void add_data_commands(CLI::App& app) {
   cmd->add_option("--scenarios", scenes.scenarios, "scenarios HDF5 file")->required();
   cmd->add_option("--out", scenes.out, "output scene-tensor HDF5 file")->required();
   cmd->add_option("--every", scenes.every, "one sample every K frames (frames 20, 20+K, ... with 8 s of future)");
-  cmd->add_option("--threads", scenes.threads, "worker threads (0 = all cores)");
+  cmd->add_option("--jobs,--threads", scenes.threads, "worker threads (0 = all cores)");
   cmd->add_option("--chunk", scenes.chunk, "samples per HDF5 chunk (64-256)");
   cmd->add_option("--deflate", scenes.deflate, "zlib level 0-9");
   cmd->callback([] { run_scenes(scenes); });
@@ -230,7 +230,7 @@ void add_data_commands(CLI::App& app) {
   st->add_option("--data", stats.data, "scene-tensor HDF5 file (repeat for several)")->required();
   st->add_option("--out", stats.out, "output JSON")->required();
   st->add_option("--max-samples", stats.max_samples, "use only the first N samples (0 = all)");
-  st->add_option("--threads", stats.threads, "threads (0 = all cores)");
+  st->add_option("--jobs,--threads", stats.threads, "threads (0 = all cores)");
   st->callback([] { run_stats(stats); });
 }
 

@@ -3,7 +3,7 @@
 #include <filesystem>
 
 #include "data/anchors.h"
-#include "tools/cli.h"
+#include "cli/cli.h"
 #include "util/threads.h"
 
 namespace tddm::cli {

@@ -9,8 +9,8 @@
 #include "data/batch.h"
 #include "nn/model.h"
 #include "nn/scene_buffers.h"
-#include "tools/bench_util.h"
-#include "tools/cli.h"
+#include "cli/bench_util.h"
+#include "cli/cli.h"
 #include "train/step.h"
 #include "util/files.h"
 #include "util/rng.h"
@@ -97,10 +97,8 @@ struct Figures {
 };
 
 std::vector<Figures> run_torch(const ModelBenchOptions& o) {
-  const std::string script = std::string(TDDM_SOURCE_DIR) + "/tests/reference/bench_ref.py";
-  const std::string python = std::string(TDDM_SOURCE_DIR) + "/.venv/bin/python";
   const std::string out = "/tmp/tddm_bench_ref.json";
-  const std::string cmd = cat(python, " ", script, " --config ", o.config, " --batch ", o.batch, " --out ", out);
+  const std::string cmd = cat(reference_command("bench_ref.py"), " --config ", o.config, " --batch ", o.batch, " --out ", out);
   std::fprintf(stderr, "running the PyTorch reference: %s\n", cmd.c_str());
   if (std::system(cmd.c_str()) != 0) fail("bench model: the PyTorch reference failed (is torch installed? tools/setup.sh --torch)");
   json j = json::parse(read_text(out));

@@ -7,8 +7,8 @@
 #include "infer/model_folder.h"
 #include "infer/sampler.h"
 #include "nn/scene_buffers.h"
-#include "tools/bench_util.h"
-#include "tools/cli.h"
+#include "cli/bench_util.h"
+#include "cli/cli.h"
 #include "util/files.h"
 #include "util/rng.h"
 #include "util/threads.h"
@@ -81,8 +81,8 @@ void run_plan_bench(const PlanBenchOptions& o) {
   set_num_threads(restore);
   if (o.torch) {
     const std::string out = "/tmp/tddm_bench_plan_ref.json";
-    const std::string cmd = cat(TDDM_SOURCE_DIR, "/.venv/bin/python ", TDDM_SOURCE_DIR, "/tests/reference/bench_plan_ref.py --config ",
-                                torch_config, " --calls ", o.calls, " --out ", out);
+    const std::string cmd = cat(reference_command("bench_plan_ref.py"), " --config ", torch_config, " --calls ", o.calls,
+                                " --out ", out);
     std::fprintf(stderr, "running the PyTorch reference: %s\n", cmd.c_str());
     TDDM_CHECK(std::system(cmd.c_str()) == 0, "bench plan: the PyTorch reference failed (tools/setup.sh --torch)");
     const json j = json::parse(read_text(out));

@@ -16,5 +16,4 @@ add_executable(tddm
   cmd_world.cpp
 )
 target_link_libraries(tddm PRIVATE tddm_infer tddm_train tddm_world tddm_sim tddm_nn tddm_autograd tddm_data tddm_util CLI11::CLI11)
-target_compile_definitions(tddm PRIVATE TDDM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 set_target_properties(tddm PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -15,7 +15,7 @@
 #include "sim/evaluate.h"
 #include "sim/registry.h"
 #include "sim/render_run.h"
-#include "tools/cli.h"
+#include "cli/cli.h"
 #include "util/config.h"
 #include "util/error.h"
 #include "util/files.h"

@@ -1,11 +1,28 @@
 // Timing for benchmarks: warm up, size a batch of calls to ~25 ms, report the median batch.
 #pragma once
 #include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
 #include <vector>
 
+#include "util/error.h"
 #include "util/threads.h"
 
 namespace tddm::cli {
+
+// The command that runs one of the PyTorch reference scripts (bench --torch): the script from
+// $TDDM_REFERENCE_DIR (default tests/reference, from the repository root), the interpreter from
+// $TDDM_PYTHON (default .venv/bin/python, else python3). No source path is compiled into the binary.
+inline std::string reference_command(const std::string& script) {
+  const char* dir = std::getenv("TDDM_REFERENCE_DIR");
+  const std::filesystem::path path = std::filesystem::path(dir ? dir : "tests/reference") / script;
+  TDDM_CHECK(std::filesystem::exists(path), path.string(),
+             ": no such reference script (run from the repository root, or set TDDM_REFERENCE_DIR)");
+  const char* py = std::getenv("TDDM_PYTHON");
+  const std::string python = py ? py : std::filesystem::exists(".venv/bin/python") ? ".venv/bin/python" : "python3";
+  return python + " " + path.string();
+}
 
 // Median seconds per call of fn over `batches` timed batches.
 template <class F>
