@@ -14,7 +14,7 @@ rm -rf "$O"
 mkdir -p "$O"
 "$B" train --config configs/train/tiny.json --out "$O/run" steps=60 log.progress=false > "$O/train.log" 2>&1
 # --checkpoint: the old name of --run, which the binaries before and after that rename both read
-"$B" export --checkpoint "$O/run" --out "$O/model" > /dev/null
+"$B" export --checkpoint "$O/run" --out "$O/model" > "$O/export.log" 2>&1
 "$B" evaluate --model "$O/model" --scenes cache/tiny/world-12-14/scenes.h5 --every 5 --jobs 2 --out "$O/ol" > /dev/null 2>&1
 "$B" simulate --planner tddm --model "$O/model" --scenarios cache/tiny/world-12-14/scenarios.h5 --mode nr --limit 4 \
   --jobs 2 --out "$O/cl" > /dev/null 2>&1

@@ -39,7 +39,7 @@ TEST(Model, ConfigErrorsNameTheKey) {
   expect_error({{"decoder", {{"layuot", "channel"}}}}, "decoder.layout");  // misspelt: suggestion names it
   expect_error({{"decoder", {{"layout", "diagonal"}}}}, "decoder.layout");
   expect_error({{"heads", 5}}, "heads");
-  expect_error({{"encoder", {{"max_agents", 40}}}}, "caps");
+  expect_error({{"encoder", {{"max_agents", 40}}}}, "key 'encoder.max_agents' must lie in [1, 32], got 40");  // the scene tensors' cap
 }
 
 TEST(Model, SafetensorsRoundTripAndMismatchNamed) {
