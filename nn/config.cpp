@@ -1,7 +1,5 @@
 #include "nn/config.h"
 
-#include <cmath>
-
 #include "util/error.h"
 #include "util/fields.h"
 
@@ -28,11 +26,10 @@ const Fields<ModelConfig>& model_fields() {
           .add_at<int>("encoder.max_agents", [](auto& c) -> auto& { return c.encoder.max_agents; }, within(1, 32))
           .add_at<int>("encoder.max_static", [](auto& c) -> auto& { return c.encoder.max_static; }, within(0, 5))
           .add_at<int>("encoder.max_lanes", [](auto& c) -> auto& { return c.encoder.max_lanes; }, within(1, 70))
-          .add_at<double>("encoder.dropout", [](auto& c) -> auto& { return c.encoder.dropout; },
-                          [](const double& v) { return v >= 0 && v < 1 ? "" : std::string("must lie in [0, 1)"); })
+          .add_at<double>("encoder.dropout", [](auto& c) -> auto& { return c.encoder.dropout; }, from_below(0.0, 1.0))
           .add_at<bool>("encoder.ego_state_token", [](auto& c) -> auto& { return c.encoder.ego_state_token; })
           .add_at<double>("encoder.ego_state_min_speed", [](auto& c) -> auto& { return c.encoder.ego_state_min_speed; },
-                          [](const double& v) { return std::isfinite(v) && v >= 0 ? "" : std::string("must be a speed >= 0 (m/s)"); })
+                          at_least(0.0))  // m/s
           .add_at<int>("route.max_route_lanes", [](auto& c) -> auto& { return c.route.max_route_lanes; }, within(1, 25))
           .add_at<int>("route.channels", [](auto& c) -> auto& { return c.route.channels; }, at_least(1))
           .add_at<int>("route.tokens", [](auto& c) -> auto& { return c.route.tokens; }, at_least(1))

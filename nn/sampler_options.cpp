@@ -24,10 +24,9 @@ const Fields<SamplerOptions>& SamplerOptions::fields() {
 namespace {
 
 void check_pairs(const SamplerOptions& o, const std::string& where, const std::string& prefix) {
-  const double t_min = o.t_min, t_max = o.t_max, t_far = o.t_far, cfg_scale = o.cfg_scale;
-  TDDM_CHECK(t_min < t_max, where, ": keys '", prefix, "t_min' < '", prefix, "t_max' <= 1 required");
-  TDDM_CHECK(t_far <= t_max, where, ": key '", prefix, "t_far' must lie in (0, t_max]");
-  TDDM_CHECK(std::isfinite(cfg_scale), where, ": key '", prefix, "cfg_scale' must be a number");
+  TDDM_CHECK(o.t_min < o.t_max, where, ": keys '", prefix, "t_min' < '", prefix, "t_max' <= 1 required");
+  TDDM_CHECK(o.t_far <= o.t_max, where, ": key '", prefix, "t_far' must lie in (0, t_max]");
+  TDDM_CHECK(std::isfinite(o.cfg_scale), where, ": key '", prefix, "cfg_scale' must be a number");
 }
 
 }  // namespace

@@ -74,8 +74,7 @@ const Fields<TrainConfig>& train_fields() {
           .add_at<int>("optimizer.warmup_steps", [](auto& c) -> auto& { return c.optim.warmup_steps; }, at_least(0))
           .add_at<std::string>("optimizer.schedule", [](auto& c) -> auto& { return c.optim.schedule; }, one_of({"constant", "cosine"}))
           .add_at<double>("optimizer.min_lr", [](auto& c) -> auto& { return c.optim.min_lr; }, at_least(0.0))
-          .add_at<double>("optimizer.ema_decay", [](auto& c) -> auto& { return c.optim.ema_decay; },
-                          [](const double& v) { return v >= 0 && v < 1 ? "" : std::string("must lie in [0, 1)"); })
+          .add_at<double>("optimizer.ema_decay", [](auto& c) -> auto& { return c.optim.ema_decay; }, from_below(0.0, 1.0))
           .add_at<bool>("optimizer.ema_warmup", [](auto& c) -> auto& { return c.optim.ema_warmup; })
           .add_at<double>("diffusion.t_min", [](auto& c) -> auto& { return c.objective.t_min; }, finite_positive())
           .add_at<double>("diffusion.t_max", [](auto& c) -> auto& { return c.objective.t_max; }, within(0.0, 1.0))

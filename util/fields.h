@@ -15,6 +15,7 @@
 #include <cmath>
 #include <functional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "util/config.h"
@@ -26,13 +27,24 @@ namespace tddm {
 template <class T>
 using Rule = std::function<std::string(const T&)>;
 
+// Numbers: NaN and infinities fail every range.
+template <class T>
+bool finite(const T& v) {
+  if constexpr (std::is_floating_point_v<T>) return std::isfinite(v);
+  return true;
+}
 template <class T>
 Rule<T> at_least(T lo) {
-  return [lo](const T& v) { return v >= lo && !(v != v) ? "" : cat("must be >= ", lo); };
+  return [lo](const T& v) { return finite(v) && v >= lo ? "" : cat("must be >= ", lo); };
 }
 template <class T>
 Rule<T> within(T lo, T hi) {
-  return [lo, hi](const T& v) { return v >= lo && v <= hi ? "" : cat("must lie in [", lo, ", ", hi, "]"); };
+  return [lo, hi](const T& v) { return finite(v) && v >= lo && v <= hi ? "" : cat("must lie in [", lo, ", ", hi, "]"); };
+}
+// [lo, hi): a probability that must stay below 1 (dropout, EMA decay).
+template <class T>
+Rule<T> from_below(T lo, T hi) {
+  return [lo, hi](const T& v) { return finite(v) && v >= lo && v < hi ? "" : cat("must lie in [", lo, ", ", hi, ")"); };
 }
 inline Rule<double> finite_positive() {
   return [](const double& v) { return std::isfinite(v) && v > 0 ? "" : std::string("must be a positive number"); };

@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+
 #include "util/error.h"
 #include "util/fields.h"
 
@@ -57,4 +60,9 @@ TEST(Fields, ErrorsNameTheKeyWithItsPrefix) {
   EXPECT_NE(error_of({{"stpes", 3}}).find("stpes"), std::string::npos);  // unknown keys: resolve_config names them
   EXPECT_NE(error_of({{"steps", "3"}}).find("steps"), std::string::npos);  // wrong type
   EXPECT_EQ(error_of({{"steps", 3}}), "");
+  // Ranges reject NaN and infinities, and a half-open range its upper end.
+  EXPECT_EQ(at_least(0.0)(std::numeric_limits<double>::infinity()), "must be >= 0");
+  EXPECT_EQ(within(0.0, 1.0)(std::nan("")), "must lie in [0, 1]");
+  EXPECT_EQ(from_below(0.0, 1.0)(1.0), "must lie in [0, 1)");
+  EXPECT_EQ(from_below(0.0, 1.0)(0.999), "");
 }
