@@ -175,4 +175,25 @@ bool hide_slow_ego_state(SceneSample& s, double min_speed) {
   return true;
 }
 
+// Segments p -> p + (dx, dy) of every valid route-lane point (padding rows are all zero; the last
+// point's (dx, dy) is 0, so it is no segment).
+RoutePose route_pose(const SceneSample& s) {
+  RoutePose best;
+  double best_d2 = kRoutePoseMaxDistance * kRoutePoseMaxDistance;
+  const size_t points = s.route_lanes.size() / 12;
+  for (size_t i = 0; i < points; ++i) {
+    const float* f = &s.route_lanes[i * 12];
+    const double px = f[0], py = f[1], dx = f[2], dy = f[3], len2 = dx * dx + dy * dy;
+    if (len2 < 1e-8) continue;
+    const double u = std::clamp(-(px * dx + py * dy) / len2, 0.0, 1.0);  // origin projected on the segment
+    const double cx = px + u * dx, cy = py + u * dy, d2 = cx * cx + cy * cy;
+    if (d2 >= best_d2) continue;
+    best_d2 = d2;
+    best.found = true;
+    best.offset = (dx * (0 - py) - dy * (0 - px)) / std::sqrt(len2);  // cross(direction, origin - p)
+    best.heading = std::atan2(dy, dx);
+  }
+  return best;
+}
+
 }  // namespace tddm::data

@@ -62,7 +62,27 @@ struct InputRules {
   // Below this speed (m/s) the ego's kinematics ego_current_state[4..9] are zeroed, as state dropout
   // zeroes them: slow and standing look alike, so the plan cannot copy a creep. 0: never.
   double ego_state_min_speed = 0.0;
+  // Whether ego_current_state[1..3], (y, cos, sin) of the ego in its own frame and so always (0, 1, 0),
+  // carry the ego's pose relative to the route instead (route_pose below): its lateral offset from
+  // the nearest route-lane centreline in metres (clamped to +-kRoutePoseMaxOffset) and the cos / sin
+  // of that lane's heading in the ego frame. Written after normalization, so one metre is one unit:
+  // with positions divided by 20 m the network cannot read where in its lane the ego stands
+  // (experiments/results/diagnosis.md, section 2). Not hidden by ego_state_min_speed or state dropout.
+  bool ego_route_pose = false;
 };
+
+constexpr double kRoutePoseMaxOffset = 4.0;     // m
+constexpr double kRoutePoseMaxDistance = 8.0;  // m: no route-lane segment nearer than this, no pose
+
+// The ego (the origin of the raw sample's frame) relative to the nearest route-lane centreline
+// segment: signed lateral offset (m, positive when the ego is left of the centreline) and the
+// segment's heading in the ego frame. found = false (offset 0, heading 0) without a segment within
+// kRoutePoseMaxDistance.
+struct RoutePose {
+  double offset = 0.0, heading = 0.0;
+  bool found = false;
+};
+RoutePose route_pose(const SceneSample& s);
 
 // Applies rules.ego_state_min_speed to s; returns whether it hid the state.
 bool hide_slow_ego_state(SceneSample& s, double min_speed);

@@ -1,6 +1,8 @@
 // SceneBatch: key access and assembly of samples into a normalized batch.
 #include "data/batch.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include "data/augment.h"
@@ -45,6 +47,7 @@ void put_sample(SceneBatch& b, int slot, SceneSample& s, const NormStats& stats,
                 const InputRules& rules) {
   TDDM_CHECK(slot >= 0 && slot < b.size, "put_sample: slot ", slot, " outside a batch of ", b.size);
   hide_slow_ego_state(s, rules.ego_state_min_speed);
+  const RoutePose pose = rules.ego_route_pose ? route_pose(s) : RoutePose{};
   // Raw future first: the metrics want metres, the target wants TDDM's normalization of the same poses.
   std::memcpy(&b.ego_agent_future[size_t(slot) * kFuture * 3], s.ego_agent_future.data(), sizeof(float) * kFuture * 3);
   stats.normalize_trajectory(s.ego_agent_future.data(), kFuture, &b.ego_future_traj[size_t(slot) * kFuture * 4]);
@@ -59,6 +62,11 @@ void put_sample(SceneBatch& b, int slot, SceneSample& s, const NormStats& stats,
     } else {
       std::memcpy(dst, s.floats(k.name)->data(), sizeof(float) * n);
     }
+  }
+  if (rules.ego_route_pose) {  // normalized space: one metre per unit (data::InputRules)
+    float* e = &b.ego_current_state[size_t(slot) * 10];
+    e[1] = float(std::clamp(pose.offset, -kRoutePoseMaxOffset, kRoutePoseMaxOffset));
+    e[2] = float(std::cos(pose.heading)), e[3] = float(std::sin(pose.heading));
   }
   b.scenario_id[slot] = std::move(s.scenario_id);
   b.scenario_type[slot] = std::move(s.scenario_type);

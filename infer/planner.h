@@ -38,8 +38,10 @@ class TddmPlanner : public sim::Planner {
   PlanOutput plan_sample(const data::SceneSample& raw, const std::vector<int>* forced_kept = nullptr);
   const PlanOutput& last() const { return last_; }
   const ModelFolder& folder() const { return folder_; }
-  // What the model sees of a sample (its config's encoder.ego_state_min_speed).
-  data::InputRules input_rules() const { return {folder_.model_config.encoder.ego_state_min_speed}; }
+  // What the model sees of a sample (its config's encoder.ego_state_min_speed, encoder.ego_route_pose).
+  data::InputRules input_rules() const {
+    return {folder_.model_config.encoder.ego_state_min_speed, folder_.model_config.encoder.ego_route_pose};
+  }
   // The noise of every call (fixed: the same scene gives the same plan); replaceable for tests.
   SamplerNoise& noise() { return noise_; }
   const SamplerNoise& noise_view() const { return noise_; }

@@ -30,6 +30,7 @@ const Fields<ModelConfig>& model_fields() {
           .add_at<bool>("encoder.ego_state_token", [](auto& c) -> auto& { return c.encoder.ego_state_token; })
           .add_at<double>("encoder.ego_state_min_speed", [](auto& c) -> auto& { return c.encoder.ego_state_min_speed; },
                           at_least(0.0))  // m/s
+          .add_at<bool>("encoder.ego_route_pose", [](auto& c) -> auto& { return c.encoder.ego_route_pose; })
           .add_at<int>("route.max_route_lanes", [](auto& c) -> auto& { return c.route.max_route_lanes; }, within(1, 25))
           .add_at<int>("route.channels", [](auto& c) -> auto& { return c.route.channels; }, at_least(1))
           .add_at<int>("route.tokens", [](auto& c) -> auto& { return c.route.tokens; }, at_least(1))
@@ -77,6 +78,8 @@ void ModelConfig::validate(const std::string& source) const {
                ") must divide 'hidden' (", hidden, ") in the channel layout");
   TDDM_CHECK(encoder.ego_state_min_speed == 0 || encoder.ego_state_token, source,
              ": key 'encoder.ego_state_min_speed' needs 'encoder.ego_state_token'");
+  TDDM_CHECK(!encoder.ego_route_pose || encoder.ego_state_token, source,
+             ": key 'encoder.ego_route_pose' needs 'encoder.ego_state_token'");
 }
 
 ModelConfig load_model_config(const std::string& path, const std::vector<std::string>& overrides) {

@@ -18,6 +18,8 @@ struct EncoderConfig {
   // Below this ego speed (m/s) the token's kinematics are zeroed, in training and inference (the
   // caller applies it to the raw sample: data::InputRules). 0: never.
   double ego_state_min_speed = 0.0;
+  // The token's (y, cos, sin) carry the ego's pose relative to the nearest route lane (data::InputRules).
+  bool ego_route_pose = false;
 };
 
 struct RouteConfig {

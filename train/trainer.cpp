@@ -104,7 +104,8 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
   lo.augment.enabled = s.cfg.data.augment;
   lo.augment_seed = s.cfg.seed + 1;
   lo.stats = s.stats;
-  lo.input_rules.ego_state_min_speed = s.cfg.model.encoder.ego_state_min_speed;  // validation keeps it (vo = lo)
+  lo.input_rules.ego_state_min_speed = s.cfg.model.encoder.ego_state_min_speed;  // validation keeps them (vo = lo)
+  lo.input_rules.ego_route_pose = s.cfg.model.encoder.ego_route_pose;
   s.loader = std::make_unique<data::Loader>(lo);
   TDDM_CHECK(s.loader->batches_per_epoch() > 0, "train: ", s.loader->num_samples(), " training samples for batch_size ",
              s.cfg.batch_size);

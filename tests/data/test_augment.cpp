@@ -3,6 +3,8 @@
 #include <cmath>
 
 #include "data/augment.h"
+#include "data/batch.h"
+#include "data/stats.h"
 
 using namespace tddm;
 using namespace tddm::data;
@@ -238,4 +240,63 @@ TEST(Augment, RetimeAndLimitDropoutDrawOnlyWhenOn) {
   opt.retime_min_speed = 0.5;  // its own threshold, not augment_min_speed's
   EXPECT_TRUE(retime_speed(slow, opt, a));
   EXPECT_LE(slow.ego_current_state[4], 1.0f);
+}
+
+namespace {
+
+// A route lane whose centreline runs from (x0, y0) in direction heading, 20 points 2 m apart.
+void put_route_lane(SceneSample& s, int slot, double x0, double y0, double heading) {
+  for (int p = 0; p < 20; ++p) {
+    float* f = &s.route_lanes[(size_t(slot) * 20 + p) * kLaneCols];
+    f[0] = float(x0 + 2 * p * std::cos(heading)), f[1] = float(y0 + 2 * p * std::sin(heading));
+    if (p < 19) f[2] = float(2 * std::cos(heading)), f[3] = float(2 * std::sin(heading));
+  }
+}
+
+}  // namespace
+
+TEST(Augment, RoutePoseIsTheSignedOffsetFromTheNearestRouteLane) {
+  SceneSample s = SceneSample::zeros();
+  EXPECT_FALSE(route_pose(s).found);  // no route lanes
+  put_route_lane(s, 0, -10, -1.5, 0);  // along +x, 1.5 m to the ego's right: the ego is left of it
+  RoutePose p = route_pose(s);
+  ASSERT_TRUE(p.found);
+  EXPECT_NEAR(p.offset, 1.5, 1e-5);
+  EXPECT_NEAR(p.heading, 0, 1e-6);
+  // A nearer lane through (0, 0.5) at 0.2 rad: the ego lies 0.5 cos(0.2) m to its right.
+  put_route_lane(s, 1, -10 * std::cos(0.2), 0.5 - 10 * std::sin(0.2), 0.2);
+  p = route_pose(s);
+  EXPECT_NEAR(p.heading, 0.2, 1e-5);
+  EXPECT_NEAR(p.offset, -0.5 * std::cos(0.2), 1e-4);
+  SceneSample far = SceneSample::zeros();
+  put_route_lane(far, 0, -10, kRoutePoseMaxDistance + 0.5, 0);
+  EXPECT_FALSE(route_pose(far).found);
+}
+
+TEST(Augment, RoutePoseRuleWritesTheTokensPoseInMetresAfterNormalization) {
+  SceneSample s = straight_sample(1.0f, 0.0f);
+  put_route_lane(s, 0, -10, -0.75, 0.1);
+  const RoutePose pose = route_pose(s);
+  InputRules rules;
+  rules.ego_state_min_speed = 2.0;  // hides the kinematics of this 1 m/s ego, not its pose
+  rules.ego_route_pose = true;
+  SceneBatch with = empty_batch(1), without = empty_batch(1);
+  SceneSample a = s, b = s;
+  put_sample(with, 0, a, NormStats::diffusion_planner(), 0, false, rules);
+  rules.ego_route_pose = false;
+  put_sample(without, 0, b, NormStats::diffusion_planner(), 0, false, rules);
+  EXPECT_FLOAT_EQ(with.ego_current_state[1], float(pose.offset));  // one metre per unit, not / 20 m
+  EXPECT_FLOAT_EQ(with.ego_current_state[2], float(std::cos(0.1)));
+  EXPECT_FLOAT_EQ(with.ego_current_state[3], float(std::sin(0.1)));
+  EXPECT_FLOAT_EQ(with.ego_current_state[4], 0.0f);  // hidden below 2 m/s all the same
+  EXPECT_FLOAT_EQ(without.ego_current_state[1], 0.0f);
+  EXPECT_FLOAT_EQ(without.ego_current_state[2], 1.0f);
+  EXPECT_EQ(with.ego_current_state[0], without.ego_current_state[0]);
+  // Far off the route the offset is clamped.
+  SceneSample off = straight_sample(5.0f, 0.0f);
+  put_route_lane(off, 0, -10, -6.0, 0);
+  SceneBatch c = empty_batch(1);
+  rules.ego_route_pose = true;
+  put_sample(c, 0, off, NormStats::diffusion_planner(), 0, false, rules);
+  EXPECT_FLOAT_EQ(c.ego_current_state[1], float(kRoutePoseMaxOffset));
 }

@@ -84,6 +84,9 @@ TEST(TrainConfig, ErrorsNameTheKey) {
   j = minimal();
   j["data"]["state_dropout"] = 1.5;
   expect_error(j, "data.state_dropout");
+  j = minimal();
+  j["model"] = {{"encoder", {{"ego_route_pose", true}}}};  // an input of the ego-state token
+  expect_error(j, "key 'encoder.ego_route_pose' needs 'encoder.ego_state_token'");
   EXPECT_THROW(load_train_config("/nonexistent/run.json", {}), Error);
 }
 
