@@ -13,7 +13,8 @@ add_executable(tddm
   bench_plan.cpp
   bench_planners.cpp
   cmd_sim.cpp
+  cmd_sweep.cpp
   cmd_world.cpp
 )
-target_link_libraries(tddm PRIVATE tddm_infer tddm_train tddm_world tddm_sim tddm_nn tddm_autograd tddm_data tddm_util CLI11::CLI11)
+target_link_libraries(tddm PRIVATE tddm_sweep tddm_infer tddm_train tddm_world tddm_sim tddm_nn tddm_autograd tddm_data tddm_util CLI11::CLI11)
 set_target_properties(tddm PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

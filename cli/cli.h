@@ -18,6 +18,7 @@ void add_data_commands(CLI::App& app);  // cmd_data.cpp: tddm scenes, tddm stats
 void add_bench_data(CLI::App& bench);   // cmd_data.cpp: tddm bench data
 
 void add_sim_commands(CLI::App& app);   // cmd_sim.cpp: tddm simulate, tddm split
+void add_sweep_commands(CLI::App& app);  // cmd_sweep.cpp: tddm sweep
 void add_world_commands(CLI::App& app);  // cmd_world.cpp: tddm generate, render, summarize, gallery
 
 }  // namespace tddm::cli

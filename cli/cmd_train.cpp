@@ -3,12 +3,9 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "data/anchors.h"
-#include "data/stats.h"
 #include "cli/cli.h"
+#include "train/prepare.h"
 #include "train/trainer.h"
-#include "util/files.h"
-#include "world/generate.h"
 
 namespace tddm::cli {
 
@@ -21,61 +18,6 @@ struct TrainOptions {
   int64_t stop_after = 0;
   std::vector<std::string> overrides;
 };
-
-// A generated split in the cache: <cache>/world-<seed>-<count>/scenes.h5, built if absent.
-std::string generated_scenes(const std::string& cache, int64_t count, uint64_t seed) {
-  const fs::path dir = fs::path(cache) / cat("world-", seed, "-", count);
-  const std::string scenes = (dir / "scenes.h5").string();
-  if (file_exists(scenes)) return scenes;
-  std::fprintf(stderr, "generating %lld scenarios (seed %llu) into %s\n", (long long)count, (unsigned long long)seed,
-               dir.string().c_str());
-  world::GenerateOptions g;
-  g.out_dir = dir.string();
-  g.count = count;
-  g.seed = seed;
-  world::generate_dataset(g);
-  return scenes;
-}
-
-// Resolves the run's files: given ones as they are, missing ones built into the cache.
-train::RunData prepare_data(const train::TrainConfig& c) {
-  train::RunData d;
-  d.train = c.data.train;
-  d.val = c.data.val;
-  if (d.train.empty()) d.train = {generated_scenes(c.data.cache, c.data.generate_scenarios, c.data.generate_seed)};
-  if (d.val.empty() && c.data.generate_val_scenarios > 0)
-    d.val = {generated_scenes(c.data.cache, c.data.generate_val_scenarios, c.data.generate_val_seed)};
-  // Statistics and anchors live beside generated scenes, or in the cache for the user's own files.
-  const fs::path base = c.data.train.empty() ? fs::path(d.train[0]).parent_path()
-                                             : fs::path(c.data.cache) / fs::path(d.train[0]).stem();
-  make_dirs(base.string());
-  d.stats = c.data.stats;
-  // Fine-tuning keeps the normalization and anchors the weights were trained with, unless given.
-  if (!c.init.empty() && d.stats.empty()) d.stats = (fs::path(c.init) / "stats.json").string();
-  if (!c.init.empty() && c.data.anchors.empty()) d.anchors = (fs::path(c.init) / "anchors.h5").string();
-  if (d.stats.empty()) {
-    d.stats = (base / "stats.json").string();
-    if (!file_exists(d.stats)) {
-      std::fprintf(stderr, "computing statistics of %s\n", d.train[0].c_str());
-      data::compute_stats(d.train).save(d.stats);
-    }
-  }
-  if (d.anchors.empty()) d.anchors = c.data.anchors;
-  if (d.anchors.empty()) {
-    d.anchors = (base / cat("anchors-k", c.model.decoder.anchors, "-seed", c.data.anchor_seed, ".h5")).string();
-    if (!file_exists(d.anchors)) {
-      std::fprintf(stderr, "building %d anchors from %s\n", c.model.decoder.anchors, d.train[0].c_str());
-      const data::NormStats stats = d.stats == "diffusion_planner" ? data::NormStats::diffusion_planner() : data::NormStats::load(d.stats);
-      data::KMeansOptions km;
-      km.k = c.model.decoder.anchors;
-      km.seed = c.data.anchor_seed;
-      const data::Anchors a = data::build_anchors(d.train, stats, km);
-      a.save(d.anchors);
-      data::draw_anchors(a, fs::path(d.anchors).replace_extension(".svg").string());
-    }
-  }
-  return d;
-}
 
 void print_result(const train::TrainResult& r, const std::string& out) {
   const auto& v = r.final_val;
@@ -109,7 +51,7 @@ void run_train(const TrainOptions& o) {
     // Before any data is generated: a missing starting folder is an error of the command line.
     TDDM_CHECK(cfg.init.empty() || fs::is_directory(cfg.init), cfg.init, ": no such model folder to start from (key 'init' / "
                "--init; write it with tddm export first)");
-    files = prepare_data(cfg);
+    files = train::prepare_run_data(cfg);
   }
   train::Trainer trainer(cfg, files, out, resume);
   print_result(trainer.run(o.stop_after), out);

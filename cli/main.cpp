@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   tddm::cli::add_infer_commands(app);
   tddm::cli::add_data_commands(app);
   tddm::cli::add_sim_commands(app);
+  tddm::cli::add_sweep_commands(app);
   tddm::cli::add_world_commands(app);
   try {
     app.parse(argc, argv);

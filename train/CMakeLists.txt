@@ -9,5 +9,6 @@ add_library(tddm_train STATIC
   plot.cpp
   export.cpp
   init.cpp
+  prepare.cpp
 )
-target_link_libraries(tddm_train PUBLIC tddm_nn tddm_data tddm_autograd tddm_util)
+target_link_libraries(tddm_train PUBLIC tddm_nn tddm_data tddm_autograd tddm_util PRIVATE tddm_world)
