@@ -78,7 +78,7 @@ std::string plot_svg(const std::vector<CellRow>& rows, const std::vector<Series>
       pts[s].push_back(p);
     }
   if (lo > hi) lo = 0, hi = 100;
-  lo = std::floor(lo / 5) * 5 - 5, hi = std::ceil(hi / 5) * 5 + 5;
+  lo = std::max(0.0, std::floor(lo / 5) * 5 - 5), hi = std::min(100.0, std::ceil(hi / 5) * 5 + 5);
   const size_t n = rows.size();
   auto X = [&](size_t i) { return left + (W - left - right) * (n > 1 ? double(i) / double(n - 1) : 0.5); };
   auto Y = [&](double v) { return top + (H - top - bottom) * (hi - v) / (hi - lo); };

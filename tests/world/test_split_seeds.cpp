@@ -1,5 +1,6 @@
-// The dev split (where every choice is made) shares no seed with the benchmark splits, the demo's
-// split or any training set: a choice made on dev is never made on data it is later judged on.
+// The dev splits (dev, dev2: where every choice is made) share no seed with the benchmark splits,
+// the demo's split, each other or any training set: a choice made on dev is never made on data it is
+// later judged on.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -19,12 +20,14 @@ const fs::path kRoot = TDDM_SOURCE_DIR;
 
 json read_json(const fs::path& p) { return tddm::load_json_file(p.string()); }
 
-// Every split spec other than dev: name -> seed.
-std::map<std::string, uint64_t> other_split_seeds() {
-  std::map<std::string, uint64_t> out;
+const std::vector<std::string> kDevSplits = {"dev", "dev2"};
+
+// Every split spec other than `except`: path -> spec.
+std::map<std::string, json> other_splits(const std::string& except) {
+  std::map<std::string, json> out;
   for (const fs::path& dir : {kRoot / "experiments/splits", kRoot / "configs/demo/splits"})
     for (const auto& e : fs::directory_iterator(dir))
-      if (e.path().extension() == ".json" && e.path().stem() != "dev") out[e.path().string()] = read_json(e.path())["seed"];
+      if (e.path().extension() == ".json" && e.path().stem() != except) out[e.path().string()] = read_json(e.path());
   return out;
 }
 
@@ -49,26 +52,31 @@ std::set<uint64_t> training_world_seeds() {
 }  // namespace
 
 TEST(SplitSeeds, DevIsDisjointFromEverySplitAndTrainingSet) {
-  const json dev = read_json(kRoot / "experiments/splits/dev.json");
-  const uint64_t seed = dev["seed"];
-  const auto splits = other_split_seeds();
-  ASSERT_GE(splits.size(), 4u);  // val14, test14-random, test14-hard, demo5
-  for (const auto& [path, other] : splits) EXPECT_NE(seed, other) << "dev shares its seed with " << path;
   const auto worlds = training_world_seeds();
   ASSERT_GE(worlds.size(), 4u);  // at least the small, world and demo configs' seeds
-  EXPECT_EQ(worlds.count(seed), 0u) << "dev's seed " << seed << " is a training world seed";
-  for (const auto& [path, other] : splits) EXPECT_EQ(worlds.count(other), 0u) << path << "'s seed is a training world seed";
+  for (const std::string& name : kDevSplits) {
+    const uint64_t seed = read_json(kRoot / "experiments/splits" / (name + ".json"))["seed"];
+    const auto splits = other_splits(name);
+    ASSERT_GE(splits.size(), 5u);  // val14, test14-random, test14-hard, holdout, demo5 (and the other dev)
+    for (const auto& [path, other] : splits) EXPECT_NE(seed, other["seed"].get<uint64_t>()) << name << " shares its seed with " << path;
+    EXPECT_EQ(worlds.count(seed), 0u) << name << "'s seed " << seed << " is a training world seed";
+    for (const auto& [path, other] : splits)
+      EXPECT_EQ(worlds.count(other["seed"].get<uint64_t>()), 0u) << path << "'s seed is a training world seed";
+  }
 }
 
 TEST(SplitSeeds, DevScenarioSeedsMeetNoOtherSplits) {
-  // The per-scenario seeds the split generator derives (type slot x 100000 + attempt; 40 attempts
-  // per type cover every pool with room for rejections) do not meet those of any other split.
-  auto derived = [](uint64_t seed, std::set<uint64_t>& out) {
+  // The per-scenario seeds the split generator derives (type slot x 100000 + attempt; five attempts
+  // per pooled scenario cover every pool with room for rejections) do not meet those of any other split.
+  auto derived = [](const json& spec, std::set<uint64_t>& out) {
+    const int64_t attempts = 5 * spec.value("pool_per_type", int64_t(8));
     for (int64_t t = 0; t < 14; ++t)
-      for (int64_t k = 0; k < 40; ++k) out.insert(tddm::world::scenario_seed(seed, t * 100000 + k));
+      for (int64_t k = 0; k < attempts; ++k) out.insert(tddm::world::scenario_seed(spec["seed"], t * 100000 + k));
   };
-  std::set<uint64_t> dev, others;
-  derived(read_json(kRoot / "experiments/splits/dev.json")["seed"], dev);
-  for (const auto& [path, seed] : other_split_seeds()) derived(seed, others);
-  for (uint64_t s : dev) EXPECT_EQ(others.count(s), 0u);
+  for (const std::string& name : kDevSplits) {
+    std::set<uint64_t> dev, others;
+    derived(read_json(kRoot / "experiments/splits" / (name + ".json")), dev);
+    for (const auto& [path, spec] : other_splits(name)) derived(spec, others);
+    for (uint64_t s : dev) EXPECT_EQ(others.count(s), 0u) << name;
+  }
 }
