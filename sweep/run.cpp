@@ -192,9 +192,8 @@ int run_sweep(const SweepOptions& o) {
   const std::vector<Cell> cells = make_cells(o.base_config, o.presets, o.grids);
   TDDM_CHECK(o.only_cell < int(cells.size()), "sweep: --cell ", o.only_cell, " but the grid has ", cells.size(), " cells");
   const std::vector<EvalTarget> targets = resolve_eval_targets(o.eval, o.splits_dir);
-  make_dirs(o.out);
   const std::string ledger_path = o.out + "/ledger.jsonl", runs_dir = o.out + "/runs";
-  repair_ledger(ledger_path);
+  if (!o.dry_run) repair_ledger(ledger_path);  // a dry run writes nothing
   std::vector<json> ledger = read_ledger(ledger_path);
 
   std::vector<Job> todo;
@@ -208,6 +207,7 @@ int run_sweep(const SweepOptions& o) {
   for (size_t c = 0; c < cells.size(); ++c) std::printf("cell %zu: %s\n", c, cells[c].name.c_str());
   print_projection(todo, ledger, targets, o, runs_dir);
   if (o.dry_run) return 0;
+  make_dirs(o.out);
 
   const std::string commit = current_commit();
   Timer wall;
