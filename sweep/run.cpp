@@ -8,6 +8,7 @@
 #include <set>
 
 #include "data/scenario_io.h"
+#include "infer/planner.h"
 #include "sim/evaluate.h"
 #include "sweep/sweep.h"
 #include "train/export.h"
@@ -173,9 +174,13 @@ void print_projection(const std::vector<Job>& todo, const std::vector<json>& led
   for (const auto& t : targets) scenarios += data::ScenarioFile(t.file).size();
   std::set<std::string> trainings;
   double train_s = 0;
+  int unprojected = 0;  // epoch budgets: their step count depends on the data's size
   for (const auto& j : todo)
-    if (!file_exists(runs_dir + "/" + j.train_hash + "/model/config.json") && trainings.insert(j.train_hash).second)
-      train_s += double(j.train.steps * j.train.batch_size) / sps;
+    if (!file_exists(runs_dir + "/" + j.train_hash + "/model/config.json") && trainings.insert(j.train_hash).second) {
+      if (j.train.steps > 0) train_s += double(j.train.steps * j.train.batch_size) / sps;
+      else ++unprojected;
+    }
+  if (unprojected > 0) std::printf("sweep: %d trainings with an epoch budget are left out of the projection\n", unprojected);
   const double eval_s = double(todo.size() * scenarios * o.modes.size()) * eval_per;
   std::printf("sweep: %zu (cell, seed) to run: %zu trainings (%.2f h at %.0f samples/s), %zu evaluations of %zu scenarios x "
               "%zu modes (%.2f h); projected %.2f h%s\n",
@@ -187,6 +192,7 @@ void print_projection(const std::vector<Job>& todo, const std::vector<json>& led
 
 int run_sweep(const SweepOptions& o) {
   TDDM_CHECK(!o.out.empty(), "sweep: give --out DIR");
+  infer::register_tddm_planner();  // the planner every cell is simulated with (adding it twice replaces it)
   TDDM_CHECK(o.seeds >= 1, "sweep: --seeds must be >= 1, got ", o.seeds);
   for (const auto& m : o.modes) sim::parse_sim_mode(m);
   const std::vector<Cell> cells = make_cells(o.base_config, o.presets, o.grids);
