@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "data/scenario_io.h"
 #include "sweep/sweep.h"
 #include "util/error.h"
 #include "util/files.h"
@@ -104,6 +105,7 @@ std::vector<EvalTarget> resolve_eval_targets(const std::vector<std::string>& ite
                " (tddm split --name ", item, " --out ", (fs::path(splits_dir) / item).string(), ")");
     out.push_back({item, file});
   }
+  for (auto& t : out) t.scenarios = data::ScenarioFile(t.file).size();
   return out;
 }
 

@@ -46,6 +46,28 @@ std::vector<double> seed_mean(const SeedScores& s, const std::vector<uint64_t>& 
   return m;
 }
 
+// Each seed's mean score (0-100), their mean and the half-width of its 95 % t interval (0 for one seed).
+struct SeedSummary {
+  std::vector<uint64_t> seeds;
+  std::vector<double> means;
+  double mean = 0, half = 0;
+};
+SeedSummary summarize_seeds(const SeedScores& s) {
+  SeedSummary out;
+  for (const auto& [seed, v] : s) {
+    double m = 0;
+    for (double x : v) m += x;
+    out.seeds.push_back(seed);
+    out.means.push_back(100 * m / double(std::max<size_t>(1, v.size())));
+  }
+  const double n = double(out.means.size());
+  double var = 0;
+  for (double m : out.means) out.mean += m / n;
+  for (double m : out.means) var += (m - out.mean) * (m - out.mean) / std::max(1.0, n - 1);
+  if (out.means.size() > 1) out.half = t95(int(out.means.size()) - 1) * std::sqrt(var / n);
+  return out;
+}
+
 struct CellRow {
   std::string name;
   std::map<std::string, SeedScores> by_series;  // "target/mode" -> seeds
@@ -62,17 +84,8 @@ std::string plot_svg(const std::vector<CellRow>& rows, const std::vector<Series>
       std::array<double, 3> p{NAN, NAN, NAN};
       auto it = r.by_series.find(series_key(series[s]));
       if (it != r.by_series.end() && !it->second.empty()) {
-        std::vector<double> means;
-        for (const auto& [seed, v] : it->second) {
-          double m = 0;
-          for (double x : v) m += x;
-          means.push_back(100 * m / double(std::max<size_t>(1, v.size())));
-        }
-        double mean = 0, var = 0;
-        for (double m : means) mean += m / double(means.size());
-        for (double m : means) var += (m - mean) * (m - mean) / std::max(1.0, double(means.size() - 1));
-        const double half = means.size() > 1 ? t95(int(means.size()) - 1) * std::sqrt(var / double(means.size())) : 0;
-        p = {mean, mean - half, mean + half};
+        const SeedSummary ss = summarize_seeds(it->second);
+        p = {ss.mean, ss.mean - ss.half, ss.mean + ss.half};
         lo = std::min(lo, p[1]), hi = std::max(hi, p[2]);
       }
       pts[s].push_back(p);
@@ -150,18 +163,8 @@ void write_report(const std::vector<json>& ledger, const std::vector<Cell>& cell
       auto it = r.by_series.find(series_key(s));
       if (it == r.by_series.end()) continue;
       const SeedScores& sc = it->second;
-      std::vector<uint64_t> seeds;
-      std::vector<double> means;
-      for (const auto& [seed, v] : sc) {
-        seeds.push_back(seed);
-        double m = 0;
-        for (double x : v) m += x;
-        means.push_back(100 * m / double(std::max<size_t>(1, v.size())));
-      }
-      double mean = 0, var = 0;
-      for (double m : means) mean += m / double(means.size());
-      for (double m : means) var += (m - mean) * (m - mean) / std::max(1.0, double(means.size() - 1));
-      const double half = t95(int(means.size()) - 1) * std::sqrt(var / double(means.size()));
+      const SeedSummary ss = summarize_seeds(sc);
+      const std::vector<uint64_t>& seeds = ss.seeds;
       std::vector<double> pooled = seed_mean(sc, seeds);
       for (double& x : pooled) x *= 100;
       const auto boot = sim::bootstrap_mean_ci(pooled);
@@ -179,8 +182,9 @@ void write_report(const std::vector<json>& ledger, const std::vector<Cell>& cell
           diff = cat(md_ >= 0 ? "+" : "", fmt(md_), " ", interval(ci[0], ci[1]), " (", common.size(), " seeds)");
         }
       }
-      md += cat("| ", r.name, " | ", means.size(), " | ", fmt(mean), " | ",
-                means.size() > 1 ? interval(mean - half, mean + half) : std::string("-"), " | ", interval(boot[0], boot[1]),
+      md += cat("| ", r.name, " | ", ss.means.size(), " | ", fmt(ss.mean), " | ",
+                ss.means.size() > 1 ? interval(ss.mean - ss.half, ss.mean + ss.half) : std::string("-"), " | ",
+                interval(boot[0], boot[1]),
                 " | ", diff, " |\n");
     }
   }

@@ -171,7 +171,7 @@ void print_projection(const std::vector<Job>& todo, const std::vector<json>& led
   const int jobs = o.jobs > 0 ? o.jobs : num_threads();
   eval_per = n_eval ? eval_per / n_eval : kAssumedScenarioSeconds / jobs;
   size_t scenarios = 0;
-  for (const auto& t : targets) scenarios += data::ScenarioFile(t.file).size();
+  for (const auto& t : targets) scenarios += t.scenarios;
   std::set<std::string> trainings;
   double train_s = 0;
   int unprojected = 0;  // epoch budgets: their step count depends on the data's size
@@ -234,7 +234,7 @@ int run_sweep(const SweepOptions& o) {
     double eval_s = 0;
     line["evals"] = evaluate(j, run_dir + "/model", targets, o, cat(o.out, "/evals/", j.eval_key), eval_s);
     size_t units = 0;
-    for (const auto& t : targets) units += data::ScenarioFile(t.file).size() * o.modes.size();
+    for (const auto& t : targets) units += t.scenarios * o.modes.size();
     line["train_seconds"] = train_s;
     line["eval_seconds"] = eval_s;
     line["eval_units"] = units;

@@ -41,6 +41,7 @@ std::vector<Cell> make_cells(const std::string& base_config, const std::vector<s
 // `tddm split --name NAME --out DIR/NAME` writes) or scenario files.
 struct EvalTarget {
   std::string name, file;
+  size_t scenarios = 0;  // read once here, so a bad file stops the sweep before any training
 };
 std::vector<EvalTarget> resolve_eval_targets(const std::vector<std::string>& items, const std::string& splits_dir);
 
