@@ -107,91 +107,22 @@ struct EvalOptions {
   std::vector<std::string> overrides;
 };
 
-// One line per evaluated sample and future step: TDDM's plan beside the expert's (ego frame, metres).
-std::string plans_csv(const std::vector<std::vector<data::Pose>>& plans, const std::vector<std::vector<data::Pose>>& experts,
-                      const std::vector<std::string>& ids, const std::vector<int64_t>& frames, int64_t every) {
-  std::string o = "sample,scenario_id,frame,t,plan_x,plan_y,plan_heading,expert_x,expert_y,expert_heading\n";
-  char buf[256];
-  for (size_t i = 0; i < plans.size(); i += size_t(every))
-    for (int t = 0; t < data::kFuture; ++t) {
-      const data::Pose &p = plans[i][size_t(t)], &e = experts[i][size_t(t)];
-      std::snprintf(buf, sizeof buf, "%zu,%s,%lld,%.1f,%.3f,%.3f,%.4f,%.3f,%.3f,%.4f\n", i, ids[i].c_str(), (long long)frames[i],
-                    0.1 * (t + 1), p.x, p.y, p.heading, e.x, e.y, e.heading);
-      o += buf;
-    }
-  return o;
-}
-
-// The plan of sample i of `scenes`; an error names the file and the sample.
-infer::PlanOutput plan_or_fail(infer::TddmPlanner& planner, const data::SceneSample& s, const std::string& scenes,
-                               int64_t i) {
-  try {
-    return planner.plan_sample(s);
-  } catch (const Error& e) {
-    fail(scenes, ": sample ", i, " (scenario '", s.scenario_id, "'): ", e.what());
-  }
-}
-
 void run_evaluate(const EvalOptions& o) {
-  data::SceneDataset ds(o.scenes);
-  int64_t n = ds.size();
-  if (o.max_samples > 0) n = std::min(n, o.max_samples);
-  TDDM_CHECK(n > 0, o.scenes, ": no samples");
-  const int jobs = o.jobs > 0 ? o.jobs : omp_get_max_threads();
-  // Per sample: metrics of TDDM, constant velocity, the anchor nearest to constant velocity, and the
-  // anchor nearest to the expert (what the anchors alone can reach: their coverage of each type).
-  constexpr int kRows = 4;
-  std::vector<std::array<infer::OpenLoopMetrics, kRows>> per(static_cast<size_t>(n));
-  std::vector<std::string> types(static_cast<size_t>(n)), ids(static_cast<size_t>(n));
-  std::vector<int64_t> frames(static_cast<size_t>(n));
-  std::vector<std::vector<data::Pose>> plans(static_cast<size_t>(n)), experts(static_cast<size_t>(n));
-  const int64_t evaluated = (n + o.every - 1) / o.every;  // samples 0, every, 2 every, ... below n
-  Progress bar(evaluated, "evaluate");
-  // Chunk by chunk, one planner per thread: a chunk is decoded once for all its samples.
-  parallel_for_ordered(
-      ds.num_chunks(), jobs, [&] { return std::make_unique<infer::TddmPlanner>(o.model, o.overrides); },
-      [&](int64_t c, infer::TddmPlanner& planner) {
-        const auto chunk = ds.read_chunk(c);
-        for (int64_t i = chunk->first; i < std::min(n, chunk->first + chunk->count); ++i) {
-          if (i % o.every != 0) continue;
-          const data::SceneSample s = ds.sample_from(*chunk, i);
-          const auto cv = infer::constant_velocity_plan(s);
-          const infer::PlanOutput out = plan_or_fail(planner, s, o.scenes, i);
-          const auto expert = infer::expert_future(s);
-          const data::Anchors& anchors = planner.folder().anchors;
-          per[i][0] = infer::score_plan(out.plan, s);
-          const int label = infer::nearest_anchor_index(anchors, expert);
-          per[i][0].anchor_count = 1;
-          per[i][0].anchor_first = out.kept_anchor.front() == label;
-          per[i][0].anchor_last = out.kept_anchor.back() == label;
-          per[i][1] = infer::score_plan(cv, s);
-          per[i][2] = infer::score_plan(infer::nearest_anchor(anchors, cv), s);
-          per[i][3] = infer::score_plan(infer::nearest_anchor(anchors, expert), s);
-          types[i] = s.scenario_type;
-          ids[i] = s.scenario_id, frames[i] = s.frame_index, plans[i] = out.plan, experts[i] = expert;
-          bar.advance();
-        }
-      });
-  bar.finish();
-  infer::OpenLoopTable table;
-  const char* names[kRows] = {"tddm", "constant-velocity", "cv-nearest-anchor", "expert-nearest-anchor"};
-  for (int64_t i = 0; i < n; i += o.every)
-    for (int k = 0; k < kRows; ++k) {
-      table.rows[names[k]]["all"].add(per[i][k]);
-      table.rows[names[k]][o.by == "scenario" ? ids[i] : types[i]].add(per[i][k]);
-    }
-  const std::string md = table.markdown();
-  std::printf("open-loop evaluation of %s on %lld samples of %s\n%s", o.model.c_str(), (long long)evaluated, o.scenes.c_str(),
-              md.c_str());
-  if (!o.out.empty()) {
-    make_dirs(o.out);
-    json j = table.to_json();
-    j["model"] = o.model, j["scenes"] = o.scenes, j["samples"] = evaluated, j["every"] = o.every;
-    write_text_atomic((fs::path(o.out) / "open_loop.json").string(), j.dump(2) + "\n");
-    write_text_atomic((fs::path(o.out) / "open_loop.md").string(),
-                      cat("# Open-loop evaluation\n\n`tddm evaluate --model ", o.model, " --scenes ", o.scenes, "`\n\n", md));
-    write_text_atomic((fs::path(o.out) / "plans.csv").string(), plans_csv(plans, experts, ids, frames, o.every));
-  }
+  infer::OpenLoopOptions opt;
+  opt.jobs = o.jobs > 0 ? o.jobs : omp_get_max_threads();
+  opt.max_samples = o.max_samples, opt.every = o.every, opt.by_scenario = o.by == "scenario", opt.overrides = o.overrides;
+  const infer::OpenLoopRun run = infer::evaluate_open_loop(o.model, o.scenes, opt);
+  const std::string md = run.table.markdown();
+  std::printf("open-loop evaluation of %s on %lld samples of %s\n%s", o.model.c_str(), (long long)run.evaluated,
+              o.scenes.c_str(), md.c_str());
+  if (o.out.empty()) return;
+  make_dirs(o.out);
+  json j = run.table.to_json();
+  j["model"] = o.model, j["scenes"] = o.scenes, j["samples"] = run.evaluated, j["every"] = o.every;
+  write_text_atomic((fs::path(o.out) / "open_loop.json").string(), j.dump(2) + "\n");
+  write_text_atomic((fs::path(o.out) / "open_loop.md").string(),
+                    cat("# Open-loop evaluation\n\n`tddm evaluate --model ", o.model, " --scenes ", o.scenes, "`\n\n", md));
+  write_text_atomic((fs::path(o.out) / "plans.csv").string(), run.plans_csv());
 }
 
 struct ProbeOptions {

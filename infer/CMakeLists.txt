@@ -5,6 +5,7 @@ add_library(tddm_infer STATIC
   planner.cpp
   hybrid.cpp
   open_loop.cpp
+  open_loop_run.cpp
   plan_svg.cpp
   probe.cpp
 )

@@ -46,4 +46,32 @@ struct OpenLoopTable {
   json to_json() const;
 };
 
+// An open-loop evaluation of a model folder over a scenes file: the table (rows tddm,
+// constant-velocity, cv-nearest-anchor, expert-nearest-anchor; columns all and each type or
+// scenario) and every evaluated sample's plan beside the expert's. Samples 0, every, 2 every, ...
+// below max_samples (0: all); one planner per job, the same numbers for any job count.
+struct OpenLoopOptions {
+  int jobs = 1;
+  int64_t max_samples = 0;
+  int64_t every = 1;
+  bool by_scenario = false;  // columns per scenario id instead of per type (recorded scenes: "unlabelled")
+  std::vector<std::string> overrides;  // sampler keys, inference.KEY=VALUE
+};
+
+struct OpenLoopRun {
+  OpenLoopTable table;
+  int64_t evaluated = 0;
+  struct Sample {
+    int64_t index = 0;  // in the scenes file
+    std::string scenario_id;
+    int64_t frame = 0;
+    std::vector<data::Pose> plan, expert;
+  };
+  std::vector<Sample> samples;  // in sample order
+  // One line per sample and future step: plan beside expert (ego frame, metres).
+  std::string plans_csv() const;
+};
+
+OpenLoopRun evaluate_open_loop(const std::string& model, const std::string& scenes, const OpenLoopOptions& opt);
+
 }  // namespace tddm::infer

@@ -24,5 +24,6 @@ add_library(tddm_world STATIC
   templates_road.cpp
   templates_follow.cpp
   generate.cpp
+  split.cpp
 )
 target_link_libraries(tddm_world PUBLIC tddm_sim tddm_data tddm_util)

@@ -3,3 +3,4 @@ add_test(NAME pytorch_roundtrip COMMAND ${TDDM_PYTHON} ${CMAKE_CURRENT_SOURCE_DI
 set_tests_properties(pytorch_roundtrip PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 tddm_add_test(test_shipped_model SOURCES test_shipped_model.cpp LIBS tddm_infer tddm_world)
 tddm_add_test(test_hybrid SOURCES test_hybrid.cpp LIBS tddm_infer tddm_world)
+tddm_add_test(test_open_loop SOURCES test_open_loop.cpp LIBS tddm_infer tddm_world)

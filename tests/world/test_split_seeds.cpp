@@ -10,6 +10,7 @@
 #include "util/config.h"
 #include "util/files.h"
 #include "world/generate.h"
+#include "world/split.h"
 
 namespace fs = std::filesystem;
 using tddm::json;
@@ -66,12 +67,12 @@ TEST(SplitSeeds, DevIsDisjointFromEverySplitAndTrainingSet) {
 }
 
 TEST(SplitSeeds, DevScenarioSeedsMeetNoOtherSplits) {
-  // The per-scenario seeds the split generator derives (type slot x 100000 + attempt; five attempts
+  // The per-scenario seeds the split generator derives (world::split_index; five attempts
   // per pooled scenario cover every pool with room for rejections) do not meet those of any other split.
   auto derived = [](const json& spec, std::set<uint64_t>& out) {
     const int64_t attempts = 5 * spec.value("pool_per_type", int64_t(8));
     for (int64_t t = 0; t < 14; ++t)
-      for (int64_t k = 0; k < attempts; ++k) out.insert(tddm::world::scenario_seed(spec["seed"], t * 100000 + k));
+      for (int64_t k = 0; k < attempts; ++k) out.insert(tddm::world::scenario_seed(spec["seed"], tddm::world::split_index(int(t), k)));
   };
   for (const std::string& name : kDevSplits) {
     std::set<uint64_t> dev, others;
