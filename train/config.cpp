@@ -1,5 +1,6 @@
 #include "train/config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -81,6 +82,16 @@ const Fields<TrainConfig>& train_fields() {
           .add_at<bool>("diffusion.independent_noise", [](auto& c) -> auto& { return c.objective.independent_noise; })
           .add_at<double>("loss.lambda", [](auto& c) -> auto& { return c.objective.lambda; }, at_least(0.0))
           .add_at<double>("loss.gamma", [](auto& c) -> auto& { return c.objective.gamma; }, at_least(0.0))
+          .add_custom(
+              "loss.channel_weights",
+              [](const C& c, json& j) { j = std::vector<double>(c.objective.channel_weights.begin(), c.objective.channel_weights.end()); },
+              [](C& c, const json& j, const std::string& src) {
+                const auto w = get<std::vector<double>>(j, "loss.channel_weights", src);
+                bool ok = w.size() == 4, any = false;
+                for (double v : w) ok = ok && std::isfinite(v) && v >= 0, any = any || v > 0;
+                TDDM_CHECK(ok && any, src, ": key 'loss.channel_weights' must hold four non-negative numbers (x, y, cos, sin), not all 0");
+                std::copy(w.begin(), w.end(), c.objective.channel_weights.begin());
+              })
           .add("batch_size", &C::batch_size, at_least(1))
           .add("shards", &C::shards, at_least(1))
           .add("steps", &C::steps, at_least<int64_t>(0))

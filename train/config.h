@@ -3,6 +3,7 @@
 // files; key.sub=value overrides; unknown keys, wrong types and impossible combinations are errors
 // naming the key. The resolved config (with the model config inlined) is saved in the run folder.
 #pragma once
+#include <array>
 #include <string>
 #include <vector>
 
@@ -46,6 +47,10 @@ struct ObjectiveConfig {
   bool independent_noise = true;     // diffusion.independent_noise
   double lambda = 1.0;               // loss.lambda: BCE weight (mean over anchors)
   double gamma = 1.0;                // loss.gamma: continuity weight
+  // loss.channel_weights: the L1 term's weight of each normalized channel (x, y, cos, sin). With
+  // positions over 20 m a lateral metre costs 0.05 while a heading error of 0.05 rad costs the same;
+  // a larger y weight asks the plan to place itself in its lane (diagnosis.md, section 5.8).
+  std::array<double, 4> channel_weights = {1.0, 1.0, 1.0, 1.0};
 };
 
 struct TrainConfig {

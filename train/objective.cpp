@@ -1,5 +1,6 @@
 #include "train/objective.h"
 
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -99,6 +100,19 @@ std::vector<float> Objective::segment_targets(const data::SceneBatch& b) const {
   return out;
 }
 
+// L1 with loss.channel_weights: sum of w_c |e| over every value, divided by the value count (not by
+// the weights' sum), so a weight of 1 keeps a channel's gradient what it was and all ones is the
+// unweighted mean bit for bit.
+Var Objective::channel_weighted_l1(nn::Context& ctx, Var pred, const std::vector<float>& target) const {
+  auto& tape = ctx.tape;
+  const ag::Tensor<float> t = tape.constant_copy(target.data(), pred.shape()).value();
+  const auto& w = obj_.channel_weights;
+  if (w == std::array<double, 4>{1.0, 1.0, 1.0, 1.0}) return ag::l1_loss(pred, t);
+  ag::Tensor<float> weight = tape.alloc(ag::Shape{1, 1, 1, 4});
+  for (int c = 0; c < 4; ++c) weight[c] = float(w[c]);
+  return ag::scale(ag::l1_loss(pred, t, weight), (w[0] + w[1] + w[2] + w[3]) / 4.0);
+}
+
 LossTerms Objective::loss(nn::Context& ctx, const nn::DecoderOutput& out, const data::SceneBatch& b,
                           const NoisedInputs& in) const {
   auto& tape = ctx.tape;
@@ -107,7 +121,7 @@ LossTerms Objective::loss(nn::Context& ctx, const nn::DecoderOutput& out, const 
   // L1 of the labelled anchor's prediction against the ground truth (overlap points included).
   Var pred = ag::gather(out.traj, 1, in.label, 1);  // [B, 1, N S, 4]
   const std::vector<float> target = segment_targets(b);
-  Var l1 = ag::l1_loss(pred, tape.constant_copy(target.data(), pred.shape()).value());
+  Var l1 = channel_weighted_l1(ctx, pred, target);
   Var total = l1;
   terms.l1 = l1.value()[0];
   // Continuity: the last point of group g against the first (overlap) point of group g + 1.

@@ -47,6 +47,7 @@ class Objective {
 
  private:
   void noise_anchors(NoisedInputs& in, int64_t B, Rng& rng) const;
+  Var channel_weighted_l1(nn::Context& ctx, Var pred, const std::vector<float>& target) const;
 
   nn::VpSchedule sched_;
   ObjectiveConfig obj_;

@@ -240,3 +240,47 @@ TEST(Objective, ContinuityWeighsABoundaryValueLikeOneSupervisedValue) {
   EXPECT_NEAR(t.l1, d / (N * S * 4), 1e-7);
   EXPECT_NEAR(t.continuity, t.l1, 1e-7);
 }
+
+// loss.channel_weights: a prediction off by d in y only costs w_y d / (N (L + 1) 4), the other
+// channels keep their unweighted cost, and all ones is the plain mean.
+TEST(Objective, ChannelWeightsScaleOneChannelOnly) {
+  json j = minimal();
+  const auto loss_of = [&](std::array<double, 4> w, int channel, double d) {
+    j["loss"]["channel_weights"] = std::vector<double>(w.begin(), w.end());
+    TrainConfig c = train_config_from_json(j, "run.json");
+    const int M = c.model.decoder.anchors, N = c.model.decoder.segments, L = 80 / N, S = L + 1;
+    const auto anchors = ramp_anchors(M);
+    Objective obj(c, anchors, {-0.5f, 0, 1, 0});
+    const data::SceneBatch b = batch_near(anchors, {2});
+    Rng rng(1);
+    const NoisedInputs in = obj.noise(b, rng);
+    std::vector<float> traj(size_t(M) * N * S * 4, 0.0f);
+    const std::vector<float> target = obj.segment_targets(b);
+    std::copy(target.begin(), target.end(), traj.begin() + size_t(in.label[0]) * N * S * 4);
+    traj[size_t(in.label[0]) * N * S * 4 + 5 * 4 + channel] += float(d);  // point 5 of segment 0
+    ag::Tape<float> tape;
+    nn::Registry reg;
+    reg.finalize();
+    nn::Context ctx{tape, reg};
+    std::vector<float> logits(size_t(M), 0.0f);
+    nn::DecoderOutput out{tape.constant_copy(traj.data(), ag::Shape{1, M, N * S, 4}),
+                          tape.constant_copy(logits.data(), ag::Shape{1, M})};
+    return std::pair<double, double>(obj.loss(ctx, out, b, in).l1, double(N * S * 4));
+  };
+  const double d = 0.25;
+  const auto [plain, count] = loss_of({1, 1, 1, 1}, 1, d);
+  EXPECT_NEAR(plain, d / count, 1e-7);
+  EXPECT_NEAR(loss_of({1, 4, 1, 1}, 1, d).first, 4 * d / count, 1e-7);
+  EXPECT_NEAR(loss_of({1, 4, 1, 1}, 0, d).first, d / count, 1e-7);
+  EXPECT_NEAR(loss_of({1, 4, 1, 1}, 2, d).first, d / count, 1e-7);
+  // Bad values name the key.
+  for (json bad : {json{1, 2, 3}, json{1, -1, 1, 1}, json{0, 0, 0, 0}}) {
+    j["loss"]["channel_weights"] = bad;
+    try {
+      train_config_from_json(j, "run.json");
+      ADD_FAILURE() << "accepted " << bad.dump();
+    } catch (const std::exception& e) {
+      EXPECT_NE(std::string(e.what()).find("loss.channel_weights"), std::string::npos) << e.what();
+    }
+  }
+}
