@@ -17,6 +17,7 @@
 #include "cli/bench_util.h"
 #include "cli/cli.h"
 #include "util/error.h"
+#include "util/files.h"
 #include "util/parallel.h"
 #include "util/progress.h"
 #include "util/threads.h"
@@ -232,6 +233,14 @@ void add_data_commands(CLI::App& app) {
   st->add_option("--max-samples", stats.max_samples, "use only the first N samples (0 = all)");
   st->add_option("--jobs,--threads", stats.threads, "threads (0 = all cores)");
   st->callback([] { run_stats(stats); });
+
+  static std::string schema_out;
+  auto* sc = app.add_subcommand("schema", "the scene-tensor schema (keys, shapes, dtypes) as JSON, as data/scene_schema.json holds it");
+  sc->add_option("--out", schema_out, "write it to this file instead of standard output");
+  sc->callback([] {
+    if (schema_out.empty()) std::fputs(data::scene_schema_json().c_str(), stdout);
+    else write_text_atomic(schema_out, data::scene_schema_json());
+  });
 }
 
 void add_bench_data(CLI::App& bench) {

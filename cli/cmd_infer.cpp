@@ -44,14 +44,14 @@ void write_trace(const infer::TddmPlanner& planner, const data::SceneSample& raw
     h5::File f = h5::File::create(out.temp());
     const h5::Location root = f.root();
     h5::Group scene = h5::Group::create(root, "scene");
-    auto put = [&](const char* key, const std::vector<float>& v, h5::Dims dims) { h5::write(scene.loc(), key, v, dims); };
-    put("neighbor_agents_past", b.neighbor_agents_past, {1, 32, 21, 11});
-    put("static_objects", b.static_objects, {1, 5, 10});
-    put("lanes", b.lanes, {1, 70, 20, 12});
-    put("lanes_speed_limit", b.lanes_speed_limit, {1, 70, 1});
-    put("lanes_has_speed_limit", b.lanes_has_speed_limit, {1, 70, 1});
-    put("route_lanes", b.route_lanes, {1, 25, 20, 12});
-    put("ego_current_state", b.ego_current_state, {1, 10});
+    // The model's inputs, [1, per-sample shape] each, as the schema declares them.
+    for (const char* key : {"neighbor_agents_past", "static_objects", "lanes", "lanes_speed_limit", "lanes_has_speed_limit",
+                            "route_lanes", "ego_current_state"}) {
+      const data::SceneKey& k = *data::find_scene_key(key);
+      h5::Dims dims = {1};
+      dims.insert(dims.end(), k.shape.begin(), k.shape.end());
+      h5::write(scene.loc(), key, *b.key(key), dims);
+    }
     const hsize_t M = hsize_t(cfg.decoder.anchors), T = hsize_t(cfg.future);
     h5::write(root, "anchors", planner.folder().anchors.normalized(planner.folder().stats), {M, T, 4});
     std::vector<float> noise;

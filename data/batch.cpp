@@ -15,19 +15,8 @@ std::vector<float>* SceneBatch::key(const std::string& name) {
 }
 
 const std::vector<float>* SceneBatch::key(const std::string& name) const {
-  if (name == "ego_current_state") return &ego_current_state;
-  if (name == "ego_agent_past") return &ego_agent_past;
-  if (name == "ego_agent_future") return &ego_agent_future;
-  if (name == "neighbor_agents_past") return &neighbor_agents_past;
-  if (name == "neighbor_agents_future") return &neighbor_agents_future;
-  if (name == "static_objects") return &static_objects;
-  if (name == "lanes") return &lanes;
-  if (name == "lanes_speed_limit") return &lanes_speed_limit;
-  if (name == "lanes_has_speed_limit") return &lanes_has_speed_limit;
-  if (name == "route_lanes") return &route_lanes;
-  if (name == "route_lanes_speed_limit") return &route_lanes_speed_limit;
-  if (name == "route_lanes_has_speed_limit") return &route_lanes_has_speed_limit;
-  return nullptr;
+  const SceneKey* k = find_scene_key(name);
+  return k ? &(this->*(k->batch)) : nullptr;
 }
 
 SceneBatch empty_batch(int size) {

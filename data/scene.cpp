@@ -1,23 +1,45 @@
 #include "data/scene.h"
 
+#include <nlohmann/json.hpp>
+
+#include "data/loader.h"
+#include "data/scene_dataset.h"
+
 namespace tddm::data {
 
 const std::vector<SceneKey>& scene_keys() {
+  using S = SceneSample;
+  using B = SceneBatch;
   static const std::vector<SceneKey> keys = {
-      {"ego_current_state", {kEgoCols}, false},
-      {"ego_agent_past", {kPast, kEgoPastCols}, false},
-      {"ego_agent_future", {kFuture, 3}, false},
-      {"neighbor_agents_past", {kAgents, kPast, kAgentCols}, false},
-      {"neighbor_agents_future", {kAgents, kFuture, 3}, false},
-      {"static_objects", {kStatic, kStaticCols}, false},
-      {"lanes", {kLanes, kLanePoints, kLaneCols}, false},
-      {"lanes_speed_limit", {kLanes, 1}, false},
-      {"lanes_has_speed_limit", {kLanes, 1}, true},
-      {"route_lanes", {kRouteLanes, kLanePoints, kLaneCols}, false},
-      {"route_lanes_speed_limit", {kRouteLanes, 1}, false},
-      {"route_lanes_has_speed_limit", {kRouteLanes, 1}, true},
+      {"ego_current_state", {kEgoCols}, false, &S::ego_current_state, nullptr, &B::ego_current_state},
+      {"ego_agent_past", {kPast, kEgoPastCols}, false, &S::ego_agent_past, nullptr, &B::ego_agent_past},
+      {"ego_agent_future", {kFuture, 3}, false, &S::ego_agent_future, nullptr, &B::ego_agent_future},
+      {"neighbor_agents_past", {kAgents, kPast, kAgentCols}, false, &S::neighbor_agents_past, nullptr, &B::neighbor_agents_past},
+      {"neighbor_agents_future", {kAgents, kFuture, 3}, false, &S::neighbor_agents_future, nullptr, &B::neighbor_agents_future},
+      {"static_objects", {kStatic, kStaticCols}, false, &S::static_objects, nullptr, &B::static_objects},
+      {"lanes", {kLanes, kLanePoints, kLaneCols}, false, &S::lanes, nullptr, &B::lanes},
+      {"lanes_speed_limit", {kLanes, 1}, false, &S::lanes_speed_limit, nullptr, &B::lanes_speed_limit},
+      {"lanes_has_speed_limit", {kLanes, 1}, true, nullptr, &S::lanes_has_speed_limit, &B::lanes_has_speed_limit},
+      {"route_lanes", {kRouteLanes, kLanePoints, kLaneCols}, false, &S::route_lanes, nullptr, &B::route_lanes},
+      {"route_lanes_speed_limit", {kRouteLanes, 1}, false, &S::route_lanes_speed_limit, nullptr, &B::route_lanes_speed_limit},
+      {"route_lanes_has_speed_limit", {kRouteLanes, 1}, true, nullptr, &S::route_lanes_has_speed_limit,
+       &B::route_lanes_has_speed_limit},
   };
   return keys;
+}
+
+const SceneKey* find_scene_key(const std::string& name) {
+  for (const SceneKey& k : scene_keys())
+    if (name == k.name) return &k;
+  return nullptr;
+}
+
+std::string scene_schema_json() {
+  using nlohmann::json;
+  json keys = json::array();
+  for (const SceneKey& k : scene_keys()) keys.push_back({{"name", k.name}, {"shape", k.shape}, {"dtype", k.is_bool ? "uint8" : "float32"}});
+  const json j = {{"format", "tddm.scene_schema"}, {"schema_version", kSceneSchemaVersion}, {"keys", keys}};
+  return j.dump(2) + "\n";
 }
 
 SceneSample SceneSample::zeros() {
@@ -34,17 +56,8 @@ std::vector<float>* SceneSample::floats(const std::string& key) {
 }
 
 const std::vector<float>* SceneSample::floats(const std::string& key) const {
-  if (key == "ego_current_state") return &ego_current_state;
-  if (key == "ego_agent_past") return &ego_agent_past;
-  if (key == "ego_agent_future") return &ego_agent_future;
-  if (key == "neighbor_agents_past") return &neighbor_agents_past;
-  if (key == "neighbor_agents_future") return &neighbor_agents_future;
-  if (key == "static_objects") return &static_objects;
-  if (key == "lanes") return &lanes;
-  if (key == "lanes_speed_limit") return &lanes_speed_limit;
-  if (key == "route_lanes") return &route_lanes;
-  if (key == "route_lanes_speed_limit") return &route_lanes_speed_limit;
-  return nullptr;
+  const SceneKey* k = find_scene_key(key);
+  return k && k->sample_floats ? &(this->*(k->sample_floats)) : nullptr;
 }
 
 std::vector<uint8_t>* SceneSample::bools(const std::string& key) {
@@ -52,9 +65,8 @@ std::vector<uint8_t>* SceneSample::bools(const std::string& key) {
 }
 
 const std::vector<uint8_t>* SceneSample::bools(const std::string& key) const {
-  if (key == "lanes_has_speed_limit") return &lanes_has_speed_limit;
-  if (key == "route_lanes_has_speed_limit") return &route_lanes_has_speed_limit;
-  return nullptr;
+  const SceneKey* k = find_scene_key(key);
+  return k && k->sample_bools ? &(this->*(k->sample_bools)) : nullptr;
 }
 
 }  // namespace tddm::data

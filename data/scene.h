@@ -8,10 +8,18 @@
 
 namespace tddm::data {
 
+struct SceneSample;
+struct SceneBatch;
+
+// One key of the scene schema, and where it lives in a sample and in a batch: the one list of the
+// names, shapes and members (data/scene.cpp), which every reader, writer and name lookup walks.
 struct SceneKey {
   const char* name;
   std::vector<int> shape;  // per sample
   bool is_bool;            // stored as uint8
+  std::vector<float> SceneSample::*sample_floats = nullptr;   // float keys
+  std::vector<uint8_t> SceneSample::*sample_bools = nullptr;  // bool keys
+  std::vector<float> SceneBatch::*batch = nullptr;            // every key, as float
 };
 
 // Values per sample of a key: the product of its shape.
@@ -29,8 +37,13 @@ constexpr int kLanes = 70, kLanePoints = 20, kLaneCols = 12;
 constexpr int kRouteLanes = 25;
 constexpr int kEgoCols = 10, kEgoPastCols = 7;
 
-// Every key of section 1, in file order.
+// Every key of docs/scene-tensors.md section 1, in file order.
 const std::vector<SceneKey>& scene_keys();
+// The key of that name, or nullptr.
+const SceneKey* find_scene_key(const std::string& name);
+// The schema as JSON text (format, schema_version, keys with name, shape, dtype): what `tddm schema`
+// prints and data/scene_schema.json holds for the Python converters.
+std::string scene_schema_json();
 
 struct SceneSample {
   std::vector<float> ego_current_state;           // [10]

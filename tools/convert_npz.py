@@ -16,6 +16,7 @@ frame); scenario_type from --scenario-type.
 """
 import argparse
 import glob
+import json
 import os
 import sys
 import zipfile
@@ -27,20 +28,21 @@ try:
 except ImportError:
     h5py = None
 
-KEYS = [  # name, shape per sample, is_bool (the order and shapes of data/scene.cpp)
-    ("ego_current_state", (10,), False),
-    ("ego_agent_past", (21, 7), False),
-    ("ego_agent_future", (80, 3), False),
-    ("neighbor_agents_past", (32, 21, 11), False),
-    ("neighbor_agents_future", (32, 80, 3), False),
-    ("static_objects", (5, 10), False),
-    ("lanes", (70, 20, 12), False),
-    ("lanes_speed_limit", (70, 1), False),
-    ("lanes_has_speed_limit", (70, 1), True),
-    ("route_lanes", (25, 20, 12), False),
-    ("route_lanes_speed_limit", (25, 1), False),
-    ("route_lanes_has_speed_limit", (25, 1), True),
-]
+# The scene schema (names, shapes per sample, dtypes, version) as the C++ declares it once
+# (data/scene.cpp); `tddm schema --out data/scene_schema.json` writes this file and a test keeps it current.
+SCHEMA_PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data", "scene_schema.json")
+
+
+def load_schema(path=SCHEMA_PATH):
+    with open(path) as f:
+        schema = json.load(f)
+    if schema.get("format") != "tddm.scene_schema":
+        raise SystemExit(f"{path}: not a tddm scene schema (format {schema.get('format')!r})")
+    keys = [(k["name"], tuple(k["shape"]), k["dtype"] == "uint8") for k in schema["keys"]]
+    return keys, int(schema["schema_version"])
+
+
+KEYS, SCHEMA_VERSION = load_schema()
 OPTIONAL = {"ego_agent_past"}
 
 
@@ -148,7 +150,7 @@ def convert(inp, out, scenario_type, chunk):
             f.create_dataset("frame_index", data=np.zeros(w.count, np.int64), chunks=(min(4096, w.count),),
                              compression="gzip", compression_opts=1, shuffle=True)
             f.attrs["format"] = np.bytes_("tddm.scenes")
-            f.attrs["schema_version"] = np.int64(1)
+            f.attrs["schema_version"] = np.int64(SCHEMA_VERSION)
             f.attrs["num_samples"] = np.int64(w.count)
         os.replace(tmp, out)
         return w.count

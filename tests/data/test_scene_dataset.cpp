@@ -8,6 +8,7 @@
 
 #include "data/features.h"
 #include "data/grid_scenario.h"
+#include "data/loader.h"
 #include "data/scene_dataset.h"
 #include "util/error.h"
 
@@ -210,4 +211,33 @@ TEST_F(SceneDatasetTest, WriterRejectsBadSamplesAndLeavesNothing) {
   short_key.route_lanes.pop_back();
   err = error_of([&] { check_sample(short_key, "x.h5"); });
   EXPECT_NE(err.find("key 'route_lanes' has 5999 values, expected 6000"), std::string::npos) << err;
+}
+
+// The schema is declared once (data/scene.cpp): every key's name maps to its sample and batch
+// members, and data/scene_schema.json (what the Python converters read) is that declaration's output.
+TEST(SceneSchema, NamesMapToTheirMembersAndTheCommittedFileIsCurrent) {
+  tddm::data::SceneSample s = tddm::data::SceneSample::zeros();
+  tddm::data::SceneBatch b;
+  for (const tddm::data::SceneKey& k : tddm::data::scene_keys()) {
+    SCOPED_TRACE(k.name);
+    EXPECT_EQ(tddm::data::find_scene_key(k.name), &k);
+    if (k.is_bool) {
+      ASSERT_NE(s.bools(k.name), nullptr);
+      EXPECT_EQ(s.floats(k.name), nullptr);
+      EXPECT_EQ(s.bools(k.name)->size(), tddm::data::elements(k));
+    } else {
+      ASSERT_NE(s.floats(k.name), nullptr);
+      EXPECT_EQ(s.bools(k.name), nullptr);
+      EXPECT_EQ(s.floats(k.name)->size(), tddm::data::elements(k));
+    }
+    EXPECT_EQ(b.key(k.name), &(b.*(k.batch)));
+  }
+  EXPECT_EQ(s.floats("lanes"), &s.lanes);
+  EXPECT_EQ(s.bools("route_lanes_has_speed_limit"), &s.route_lanes_has_speed_limit);
+  EXPECT_EQ(b.key("ego_agent_future"), &b.ego_agent_future);
+  EXPECT_EQ(s.floats("lane"), nullptr);
+  EXPECT_EQ(b.key("lane"), nullptr);
+  std::ifstream f(std::string(TDDM_SOURCE_DIR) + "/data/scene_schema.json");
+  const std::string committed((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(committed, tddm::data::scene_schema_json()) << "regenerate it: tddm schema --out data/scene_schema.json";
 }
