@@ -8,7 +8,7 @@
 #
 # SPLITS: comma-separated split names of experiments/splits (val14,test14-random,test14-hard). Splits and
 # baseline runs live in runs/baselines (built when missing; every run is deterministic, so reusing
-# them reproduces the same numbers; REUSE_TDDM=1 also keeps finished TDDM runs of the same MODEL_DIR). VAL_SCENES (environment) picks the open-loop validation scenes
+# them reproduces the same numbers; REUSE_TDDM=1 also keeps finished TDDM runs, closed and open loop, of the same MODEL_DIR). VAL_SCENES (environment) picks the open-loop validation scenes
 # (default: the world recipe's validation set, every VAL_EVERY-th sample). Example:
 #   experiments/results/make_tddm_eval.sh models/tddm-world val14,test14-random,test14-hard \
 #       experiments/results/tddm_world.md
@@ -48,14 +48,21 @@ for split in ${SPLITS//,/ }; do
   done
 done
 
+# REUSE_TDDM=1 also keeps a finished open-loop run of the same weights (open_loop.json names its model).
+reusable_open_loop() {
+  [ "${REUSE_TDDM:-0}" = 1 ] && [ -f "$1/open_loop.json" ] &&
+    same_model "$("$PY" -c "import json,sys;print(json.load(open(sys.argv[1]))['model'])" "$1/open_loop.json")"
+}
 if [ -f "$VAL" ]; then
-  "$TDDM" evaluate --model "$MODEL" --scenes "$VAL" --every "$VAL_EVERY" --jobs "$JOBS" --out "$WORK/open_loop_val" > /dev/null
+  reusable_open_loop "$WORK/open_loop_val" ||
+    "$TDDM" evaluate --model "$MODEL" --scenes "$VAL" --every "$VAL_EVERY" --jobs "$JOBS" --out "$WORK/open_loop_val" > /dev/null
 fi
 REAL=../shared/realdata/scenarionet
 if [ -d "$REAL" ]; then
   REALDIR=runs/realdata/$(sha256sum tools/convert_scenarionet.py | cut -c1-12)  # a changed converter converts anew
   [ -f "$REALDIR/scenes.h5" ] || "$PY" tools/convert_scenarionet.py --in "$REAL" --out "$REALDIR" --tddm "$TDDM"
-  "$TDDM" evaluate --model "$MODEL" --scenes "$REALDIR/scenes.h5" --jobs "$JOBS" --out "$WORK/open_loop_real" > /dev/null
+  reusable_open_loop "$WORK/open_loop_real" ||
+    "$TDDM" evaluate --model "$MODEL" --scenes "$REALDIR/scenes.h5" --jobs "$JOBS" --out "$WORK/open_loop_real" > /dev/null
 fi
 
 mkdir -p "$(dirname "$OUT")"
