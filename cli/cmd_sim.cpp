@@ -1,7 +1,5 @@
 // tddm simulate: closed-loop evaluation of a planner over a scenario file (nuPlan's CLS rules).
 // tddm split: a benchmark split rebuilt from its spec in experiments/splits (world/split.h).
-#include <omp.h>
-
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -9,7 +7,7 @@
 #include "data/scenario_io.h"
 #include "sim/evaluate.h"
 #include "sim/registry.h"
-#include "sim/render_run.h"
+#include "sim/render_worst.h"
 #include "cli/cli.h"
 #include "util/config.h"
 #include "util/error.h"
@@ -35,45 +33,6 @@ void write_results(const std::string& dir, const std::vector<sim::ScenarioResult
   std::string lines;
   for (const auto& r : results) lines += sim::result_to_json(r).dump() + "\n";
   write_text_atomic(dir + "/results.jsonl", lines);
-}
-
-// The ego's simulated states, one CSV row per step (what the comfort and progress metrics read).
-void write_ego_states(const sim::SimLog& log, const std::string& path) {
-  std::string text = "step,t,x,y,heading,vx,vy,ax,ay,steering,yaw_rate\n";
-  char row[256];
-  for (size_t k = 0; k < log.ego.size(); ++k) {
-    const data::EgoState& e = log.ego[k];
-    std::snprintf(row, sizeof row, "%zu,%.1f,%.4f,%.4f,%.5f,%.4f,%.4f,%.4f,%.4f,%.5f,%.5f\n", k, log.dt * double(k), e.x, e.y,
-                  e.heading, e.vx, e.vy, e.ax, e.ay, e.steering, e.yaw_rate);
-    text += row;
-  }
-  write_text_atomic(path, text);
-}
-
-// Re-simulates the n worst scenarios (runs are deterministic) and draws them, with their ego states.
-void render_worst(const data::ScenarioFile& file, const std::vector<sim::ScenarioResult>& results,
-                  const SimulateArgs& a, const sim::EvaluationOptions& options) {
-  if (a.renders <= 0 || results.empty()) return;
-  const std::string dir = a.out + "/renders";
-  make_dirs(dir);
-  // One thread, as in the simulation's workers: a nested team is slower at batch 1 and stalls
-  // badly when other jobs share the cores.
-  const int threads_before = omp_get_max_threads();
-  omp_set_num_threads(1);
-  auto planner = sim::make_planner(a.planner, {a.model, a.overrides});
-  int rank = 0;
-  for (size_t i : sim::worst_results(results, size_t(a.renders))) {
-    const auto& r = results[i];
-    const data::Scenario s = file.read(r.index);
-    const sim::SimRun run = sim::simulate(s, *planner, options.sim);
-    const sim::ScenarioMetrics m = sim::evaluate_metrics(run.log, options.metrics);
-    char name[32];
-    std::snprintf(name, sizeof name, "%02d-", ++rank);
-    sim::render_run(run.log, m, cat(a.planner, " ", a.mode, ": ", s.id, " (", s.type, ")"),
-                    cat(dir, "/", name, s.id, ".svg"));
-    write_ego_states(run.log, cat(dir, "/", name, s.id, ".csv"));
-  }
-  omp_set_num_threads(threads_before);
 }
 
 void run_simulate(const SimulateArgs& a) {
@@ -115,7 +74,7 @@ void run_simulate(const SimulateArgs& a) {
                                    file.world_version(), "), jobs ", jobs, ", ",
                                    format_duration(seconds), " wall clock.");
   write_text_atomic(a.out + "/summary.md", sim::summary_to_markdown(summary, a.planner, mode, preamble));
-  render_worst(file, results, a, options);
+  sim::render_worst(file, results, a.planner, planner_args, options, cat(a.planner, " ", a.mode), a.out + "/renders", a.renders);
   std::printf("%s %s: score %.2f over %zu scenarios in %.1f s (%.3f s per scenario per job, planner %.1f%%)\n",
               a.planner.c_str(), a.mode.c_str(), summary.score, results.size(), seconds,
               results.empty() ? 0.0 : seconds * jobs / double(results.size()),

@@ -19,5 +19,6 @@ add_library(tddm_sim STATIC
   pdm_closed.cpp
   proposals.cpp
   render_run.cpp
+  render_worst.cpp
 )
 target_link_libraries(tddm_sim PUBLIC tddm_data tddm_util)

@@ -1,16 +1,21 @@
 // The closed loop: planners, tracker, log-replay and IDM agents on hand-built roads.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <unistd.h>
 
 #include "data/grid_scenario.h"
 #include "sim/baselines.h"
 #include "sim/evaluate.h"
 #include "sim/metrics.h"
 #include "sim/registry.h"
+#include "sim/render_worst.h"
 #include "sim/simulator.h"
 #include "tests/sim/hand_maps.h"
 #include "util/error.h"
+#include "util/files.h"
 
 using namespace tddm;
 using namespace tddm::sim;
@@ -281,4 +286,46 @@ TEST(Evaluate, ResultsDoNotDependOnTheJobCountAndSummariesAddUp) {
   // The worst result comes first.
   const auto worst = worst_results(a, 2);
   EXPECT_LE(a[worst[0]].metrics.score, a[worst[1]].metrics.score);
+}
+
+// sim::render_worst (tddm simulate --renders): the worst scenarios, worst first, re-simulated and
+// drawn with their ego states; the CSV is the run's log, one row per step.
+TEST(RenderWorst, WritesTheWorstScenariosPicturesAndEgoStates) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("tddm_test_render_worst_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string path = (dir / "s.h5").string();
+  {
+    data::ScenarioWriter w(path);
+    for (int k = 0; k < 3; ++k) {
+      auto s = make_scenario(straight_road(1, 1, 400, 15), drive_straight(10, -1.75, 6 + 2 * k), {}, {1});
+      s.id = "straight-" + std::to_string(k);
+      w.add(s);
+    }
+    // A left turn: constant velocity drives straight on and scores worst.
+    auto t = make_scenario(intersection(), left_turn_log(6.0), {}, {1, 102, 3});
+    t.id = "left-turn";
+    w.add(t);
+    w.close();
+  }
+  const data::ScenarioFile file(path);
+  EvaluationOptions options;
+  options.progress = false;
+  const auto results = evaluate_planner(file, {0, 1, 2, 3}, "constant-velocity", {}, options);
+  const auto worst = worst_results(results, 2);
+  const auto svgs = render_worst(file, results, "constant-velocity", {}, options, "cv nr", (dir / "renders").string(), 2);
+  ASSERT_EQ(svgs.size(), 2u);
+  for (int r = 0; r < 2; ++r) {
+    const std::string stem = (dir / "renders" / ((r == 0 ? "01-" : "02-") + results[worst[r]].id)).string();
+    EXPECT_EQ(svgs[r], stem + ".svg");
+    EXPECT_TRUE(fs::exists(stem + ".svg"));
+    const std::string csv = read_text(stem + ".csv");
+    const auto lines = std::count(csv.begin(), csv.end(), '\n');
+    EXPECT_EQ(lines, 152) << "header + 151 simulated steps";  // frames 20 ... 170
+    EXPECT_EQ(csv.rfind("step,t,x,y,heading", 0), 0u);
+  }
+  EXPECT_EQ(results[worst[0]].id, "left-turn");
+  EXPECT_TRUE(render_worst(file, results, "constant-velocity", {}, options, "cv", (dir / "none").string(), 0).empty());
+  fs::remove_all(dir);
 }
