@@ -1,5 +1,7 @@
 // evaluate_open_loop: a model folder's plans over a scenes file, chunk by chunk, one planner per job.
+#include <algorithm>
 #include <array>
+#include <cstdio>
 #include <memory>
 
 #include "data/scene_dataset.h"
