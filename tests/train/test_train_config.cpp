@@ -42,6 +42,30 @@ std::vector<float> ramp_anchors(int M) {
   return a;
 }
 
+// The loss of a prediction equal to the ground truth of one sample (anchor 2's neighbourhood) on its
+// labelled anchor, except value `channel` of output point `point` (in [N, L + 1] order), off by d.
+LossTerms loss_with_one_value_off(const TrainConfig& c, int point, int channel, double d) {
+  const int M = c.model.decoder.anchors, N = c.model.decoder.segments, S = 80 / N + 1;
+  const auto anchors = ramp_anchors(M);
+  Objective obj(c, anchors, {-0.5f, 0, 1, 0});
+  const data::SceneBatch b = batch_near(anchors, {2});
+  Rng rng(1);
+  const NoisedInputs in = obj.noise(b, rng);
+  std::vector<float> traj(size_t(M) * N * S * 4, 0.0f);
+  const std::vector<float> target = obj.segment_targets(b);
+  const size_t labelled = size_t(in.label[0]) * N * S * 4;
+  std::copy(target.begin(), target.end(), traj.begin() + labelled);
+  traj[labelled + size_t(point) * 4 + size_t(channel)] += float(d);
+  ag::Tape<float> tape;
+  nn::Registry reg;
+  reg.finalize();
+  nn::Context ctx{tape, reg};
+  std::vector<float> logits(size_t(M), 0.0f);
+  nn::DecoderOutput out{tape.constant_copy(traj.data(), ag::Shape{1, M, N * S, 4}),
+                        tape.constant_copy(logits.data(), ag::Shape{1, M})};
+  return obj.loss(ctx, out, b, in);
+}
+
 }  // namespace
 
 TEST(TrainConfig, ErrorsNameTheKey) {
@@ -215,28 +239,11 @@ TEST(Objective, LabelsTimestepsNoiseAndTargets) {
 // the L1 term and the same in the continuity term. (Normalized per boundary, it weighed 84 times
 // more and the two outputs at each boundary collapsed onto one input-independent value.)
 TEST(Objective, ContinuityWeighsABoundaryValueLikeOneSupervisedValue) {
-  TrainConfig c = train_config_from_json(minimal(), "run.json");
-  const int M = c.model.decoder.anchors, N = c.model.decoder.segments, G = c.model.decoder.groups, L = 80 / N, S = L + 1;
+  const TrainConfig c = train_config_from_json(minimal(), "run.json");
+  const int N = c.model.decoder.segments, G = c.model.decoder.groups, L = 80 / N, S = L + 1;
   ASSERT_EQ(G, 2);
-  const auto anchors = ramp_anchors(M);
-  Objective obj(c, anchors, {-0.5f, 0, 1, 0});
-  const data::SceneBatch b = batch_near(anchors, {2});
-  Rng rng(1);
-  const NoisedInputs in = obj.noise(b, rng);
-  std::vector<float> traj(size_t(M) * N * S * 4, 0.0f);
-  const std::vector<float> target = obj.segment_targets(b);
-  std::copy(target.begin(), target.end(), traj.begin() + size_t(in.label[0]) * N * S * 4);
   const double d = 0.3;
-  const int last_of_group0 = (N / G - 1) * S + L;
-  traj[size_t(in.label[0]) * N * S * 4 + last_of_group0 * 4] += float(d);
-  ag::Tape<float> tape;
-  nn::Registry reg;
-  reg.finalize();
-  nn::Context ctx{tape, reg};
-  std::vector<float> logits(size_t(M), 0.0f);
-  nn::DecoderOutput out{tape.constant_copy(traj.data(), ag::Shape{1, M, N * S, 4}),
-                        tape.constant_copy(logits.data(), ag::Shape{1, M})};
-  const LossTerms t = obj.loss(ctx, out, b, in);
+  const LossTerms t = loss_with_one_value_off(c, (N / G - 1) * S + L, 0, d);  // the last point of group 0, x
   EXPECT_NEAR(t.l1, d / (N * S * 4), 1e-7);
   EXPECT_NEAR(t.continuity, t.l1, 1e-7);
 }
@@ -247,25 +254,9 @@ TEST(Objective, ChannelWeightsScaleOneChannelOnly) {
   json j = minimal();
   const auto loss_of = [&](std::array<double, 4> w, int channel, double d) {
     j["loss"]["channel_weights"] = std::vector<double>(w.begin(), w.end());
-    TrainConfig c = train_config_from_json(j, "run.json");
-    const int M = c.model.decoder.anchors, N = c.model.decoder.segments, L = 80 / N, S = L + 1;
-    const auto anchors = ramp_anchors(M);
-    Objective obj(c, anchors, {-0.5f, 0, 1, 0});
-    const data::SceneBatch b = batch_near(anchors, {2});
-    Rng rng(1);
-    const NoisedInputs in = obj.noise(b, rng);
-    std::vector<float> traj(size_t(M) * N * S * 4, 0.0f);
-    const std::vector<float> target = obj.segment_targets(b);
-    std::copy(target.begin(), target.end(), traj.begin() + size_t(in.label[0]) * N * S * 4);
-    traj[size_t(in.label[0]) * N * S * 4 + 5 * 4 + channel] += float(d);  // point 5 of segment 0
-    ag::Tape<float> tape;
-    nn::Registry reg;
-    reg.finalize();
-    nn::Context ctx{tape, reg};
-    std::vector<float> logits(size_t(M), 0.0f);
-    nn::DecoderOutput out{tape.constant_copy(traj.data(), ag::Shape{1, M, N * S, 4}),
-                          tape.constant_copy(logits.data(), ag::Shape{1, M})};
-    return std::pair<double, double>(obj.loss(ctx, out, b, in).l1, double(N * S * 4));
+    const TrainConfig c = train_config_from_json(j, "run.json");
+    const int N = c.model.decoder.segments, S = 80 / N + 1;
+    return std::pair<double, double>(loss_with_one_value_off(c, 5, channel, d).l1, double(N * S * 4));  // point 5 of segment 0
   };
   const double d = 0.25;
   const auto [plain, count] = loss_of({1, 1, 1, 1}, 1, d);
