@@ -5,17 +5,13 @@
 
 namespace tddm::cli {
 
-void add_bench_command(CLI::App& app);  // cmd_bench.cpp: tddm bench ops|model|data|plan
+void add_bench_command(CLI::App& app);  // cmd_bench.cpp: tddm bench ops|model|plan|planners|data (bench/)
 void add_model_commands(CLI::App& app);  // cmd_model.cpp: tddm info
-void add_bench_model(CLI::App& bench);   // bench_model.cpp: tddm bench model
-void add_bench_plan(CLI::App& bench);    // bench_plan.cpp: tddm bench plan
-void add_bench_planners(CLI::App& bench);  // bench_planners.cpp: tddm bench planners
 void add_anchor_commands(CLI::App& app);  // cmd_anchors.cpp: tddm anchors
 void add_train_commands(CLI::App& app);   // cmd_train.cpp: tddm train
 void add_export_commands(CLI::App& app);  // cmd_export.cpp: tddm export
 void add_infer_commands(CLI::App& app);   // cmd_infer.cpp: tddm plan, tddm evaluate
-void add_data_commands(CLI::App& app);  // cmd_data.cpp: tddm scenes, tddm stats
-void add_bench_data(CLI::App& bench);   // cmd_data.cpp: tddm bench data
+void add_data_commands(CLI::App& app);  // cmd_data.cpp: tddm scenes, tddm stats, tddm schema
 
 void add_sim_commands(CLI::App& app);   // cmd_sim.cpp: tddm simulate, tddm split
 void add_sweep_commands(CLI::App& app);  // cmd_sweep.cpp: tddm sweep

@@ -1,22 +1,164 @@
+// tddm bench ops|model|plan|planners|data: the drivers live in bench/ (they measure and return rows);
+// here each subcommand parses its options and prints the rows as a table or as JSON lines.
+#include <cstdio>
+
+#include "bench/data.h"
+#include "bench/model.h"
+#include "bench/ops.h"
+#include "bench/plan.h"
+#include "bench/planners.h"
 #include "cli/cli.h"
 
 namespace tddm::cli {
 
-void run_ops_bench(bool json);  // bench_ops.cpp
+namespace {
+
+void print_ops(const std::vector<bench::OpRow>& rows, bool json) {
+  for (const auto& r : rows)
+    if (json)
+      std::printf("{\"op\": \"%s\", \"shape\": \"%s\", \"pass\": \"%s\", \"threads\": %d, \"ms\": %.4f, \"gflops\": %.2f, "
+                  "\"gemm_gflops\": %.2f, \"ratio\": %.3f}\n",
+                  r.op.c_str(), r.shape.c_str(), r.pass.c_str(), r.threads, r.ms, r.gflops, r.gemm_gflops,
+                  r.gflops / r.gemm_gflops);
+  if (json) return;
+  std::printf("%s\n%-10s %-20s %-4s %7s %10s %8s %11s %7s\n", bench::cpu_model().c_str(), "op", "shape", "pass", "threads",
+              "ms", "GFLOP/s", "GEMM GF/s", "ratio");
+  for (const auto& r : rows)
+    std::printf("%-10s %-20s %-4s %7d %10.4f %8.1f %11.1f %7.2f\n", r.op.c_str(), r.shape.c_str(), r.pass.c_str(),
+                r.threads, r.ms, r.gflops, r.gemm_gflops, r.gflops / r.gemm_gflops);
+  std::printf("(linear MxKxN: x [M, K], W [N, K]; bwd counts both GEMMs, 2x the forward FLOPs; GEMM = plain Eigen\n"
+              " A B^T of the forward's size; attention's yardstick is its own QK^T and PV GEMMs, plain Eigen.)\n");
+}
+
+void add_ops(CLI::App& bench_cmd) {
+  static bool json = false;
+  auto* cmd = bench_cmd.add_subcommand("ops", "GFLOP/s of linear and attention, forward and backward, vs plain Eigen GEMM");
+  cmd->add_flag("--json", json, "one JSON object per line");
+  cmd->callback([] { print_ops(bench::run_ops_bench(bench::model_shapes()), json); });
+}
+
+void print_model(const bench::ModelBenchOptions& o, const bench::ModelBench& m, bool json) {
+  if (json) {
+    for (const auto& r : m.rows)
+      std::printf("{\"config\": \"%s\", \"impl\": \"%s\", \"batch\": %d, \"threads\": %d, \"step_ms\": %.3f, "
+                  "\"samples_per_s\": %.1f, \"latency_ms\": %.3f}\n",
+                  o.config.c_str(), r.impl.c_str(), o.batch, r.threads, r.step_ms, r.samples_per_s, r.latency_ms);
+    return;
+  }
+  if (!m.profile.empty()) {
+    std::printf("%-22s %8s %12s %12s\n", "op (3 steps)", "calls", "forward ms", "backward ms");
+    for (const auto& p : m.profile) std::printf("%-22s %8lld %12.1f %12.1f\n", p.op.c_str(), (long long)p.calls, p.forward_ms, p.backward_ms);
+  }
+  std::printf("model %s (%lld parameters), batch %d, occupancy 20 agents / 3 static / 40 lanes, M = %d anchors, %s\n",
+              o.config.c_str(), (long long)m.parameters, o.batch, m.anchors, bench::cpu_model().c_str());
+  std::printf("%-32s %7s %14s %11s %22s\n", "implementation", "threads", "train step ms", "samples/s", "batch-1 forward ms");
+  for (const auto& r : m.rows)
+    std::printf("%-32s %7d %14.1f %11.1f %22.2f\n", r.impl.c_str(), r.threads, r.step_ms, r.samples_per_s, r.latency_ms);
+}
+
+void add_model(CLI::App& bench_cmd) {
+  static bench::ModelBenchOptions o;
+  static bool json = false;
+  auto* cmd = bench_cmd.add_subcommand("model", "training-step time and batch-1 latency of a model config");
+  cmd->add_option("--config", o.config, "model config JSON")->required();
+  cmd->add_option("--batch", o.batch, "training batch size")->capture_default_str();
+  cmd->add_option("--shards", o.shards, "data-parallel shards of a training step (as the trainer)")->capture_default_str();
+  cmd->add_flag("--json", json, "one JSON object per line");
+  cmd->add_flag("--profile", o.profile, "print time per op kind");
+  cmd->add_flag("--torch", o.torch, "also run the PyTorch reference (tests/reference/bench_ref.py) in the same table");
+  cmd->add_option("overrides", o.overrides, "key=value overrides of the config");
+  cmd->callback([] { print_model(o, bench::run_model_bench(o), json); });
+}
+
+void print_plan(const bench::PlanBench& p, int calls, bool json) {
+  for (const auto& r : p.rows)
+    if (json)
+      std::printf("{\"model\": \"%s\", \"impl\": \"%s\", \"threads\": %d, \"steps\": %d, \"paths\": %d, \"median_ms\": %.3f, "
+                  "\"p99_ms\": %.3f}\n",
+                  p.what.c_str(), r.impl.c_str(), r.threads, p.steps, p.paths, r.median_ms, r.p99_ms);
+  if (json) return;
+  std::printf("planning call of %s: %d solver steps, %d CFG path(s), M = %d anchors, batch 1, %d calls, %s\n", p.what.c_str(),
+              p.steps, p.paths, p.anchors, calls, bench::cpu_model().c_str());
+  std::printf("%-32s %7s %10s %10s\n", "implementation", "threads", "median ms", "p99 ms");
+  for (const auto& r : p.rows) std::printf("%-32s %7d %10.2f %10.2f\n", r.impl.c_str(), r.threads, r.median_ms, r.p99_ms);
+}
+
+void add_plan(CLI::App& bench_cmd) {
+  static bench::PlanBenchOptions o;
+  static bool json = false;
+  auto* cmd = bench_cmd.add_subcommand("plan", "latency of a planning call (encoder + all solver steps, both paths)");
+  cmd->add_option("--model", o.model, "model folder (tddm export)");
+  cmd->add_option("--config", o.config, "or a model config JSON, random weights");
+  cmd->add_option("--calls", o.calls, "timed calls per thread count")->capture_default_str();
+  cmd->add_flag("--json", json, "one JSON object per line");
+  cmd->add_flag("--torch", o.torch, "also time the PyTorch reference running the same algorithm");
+  cmd->callback([] { print_plan(bench::run_plan_bench(o), o.calls, json); });
+}
+
+void print_planners(const bench::PlannersBenchOptions& o, const bench::PlannersBench& b, bool json) {
+  std::printf("planning calls in closed loop (NR), first %zu scenarios of %s, 1 thread, %s\n", b.scenarios,
+              o.scenarios.c_str(), bench::cpu_model().c_str());
+  if (!json) std::printf("%-56s %7s %10s %10s\n", "planner", "calls", "median ms", "p99 ms");
+  for (const auto& r : b.rows)
+    if (json)
+      std::printf("{\"planner\": \"%s\", \"calls\": %zu, \"median_ms\": %.3f, \"p99_ms\": %.3f}\n", r.planner.c_str(),
+                  r.calls, r.median_ms, r.p99_ms);
+    else
+      std::printf("%-56s %7zu %10.2f %10.2f\n", r.planner.c_str(), r.calls, r.median_ms, r.p99_ms);
+}
+
+void add_planners(CLI::App& bench_cmd) {
+  static bench::PlannersBenchOptions o;
+  static bool json = false;
+  auto* cmd = bench_cmd.add_subcommand("planners", "closed-loop latency of Planner::plan per planner (median, p99)");
+  cmd->add_option("--scenarios", o.scenarios, "scenario file (tddm generate / tddm split)")->required();
+  cmd->add_option("--model", o.model, "model folder for the learnt planners");
+  cmd->add_option("--planners", o.planners, "planners, repeatable: NAME or NAME:KEY=VALUE;KEY=VALUE")->capture_default_str();
+  cmd->add_option("--count", o.count, "scenarios simulated per planner")->capture_default_str();
+  cmd->add_flag("--json", json, "one JSON object per line");
+  cmd->callback([] { print_planners(o, bench::run_planners_bench(o), json); });
+}
+
+void print_data(const bench::DataBenchOptions& o, const bench::DataBench& d) {
+  std::printf("%s\n", bench::cpu_model().c_str());
+  std::printf("build_scene        %8.1f us/call  (map of %zu lanes, %d agents)\n", d.build_scene.us_per_call,
+              d.build_scene.lanes, d.build_scene.agents);
+  const auto& io = d.scenario_io;
+  std::printf("scenario write     %8.2f ms/scenario (10,000 in %.0f s; %.0f KB each)\n", io.write_ms, io.write_ms * 10,
+              io.kb_each);
+  std::printf("scenario read      %8.2f ms/scenario (one of %d, random access)\n", io.read_ms, io.written);
+  std::printf("loader on %s: %lld samples, chunks of %lld, batch %d%s\n", d.loaded.c_str(), (long long)d.samples,
+              (long long)d.chunk_samples, o.batch, o.augment ? ", augmentation on" : "");
+  for (const auto& r : d.loader)
+    std::printf("loader %-4s %d worker%s %8.0f samples/s  (decode %.2f ms/sample, %2.0f%% of it inside HDF5's lock: "
+                "2 workers gain at most %.2fx)\n",
+                r.mode.c_str(), r.workers, r.workers == 1 ? " " : "s", r.samples_per_s, r.decode_ms_per_sample,
+                100 * r.in_hdf5, r.max_gain(2));
+}
+
+void add_data(CLI::App& bench_cmd) {
+  static bench::DataBenchOptions o;
+  auto* cmd = bench_cmd.add_subcommand("data", "build_scene, scenario file I/O and loader samples/s");
+  cmd->add_option("--data", o.data, "scene-tensor file to load (default: a temporary one from grid scenarios)");
+  cmd->add_option("--workers", o.workers, "loader worker counts to measure")->delimiter(',');
+  cmd->add_option("--modes", o.modes, "chunk decoding: raw (ours, outside HDF5's lock), hdf5")->delimiter(',');
+  cmd->add_option("--batch", o.batch, "batch size");
+  cmd->add_option("--batches", o.batches, "batches timed per measurement");
+  cmd->add_option("--scenarios", o.scenarios, "grid scenarios in the temporary dataset");
+  cmd->add_flag("--augment", o.augment, "with state perturbation");
+  cmd->callback([] { print_data(o, bench::run_data_bench(o)); });
+}
+
+}  // namespace
 
 void add_bench_command(CLI::App& app) {
-  auto* bench = app.add_subcommand("bench", "benchmarks: figures printed, never asserted");
-  bench->require_subcommand(1);
-
-  auto* ops = bench->add_subcommand("ops", "GFLOP/s of linear and attention, forward and backward, vs plain Eigen GEMM");
-  static bool ops_json = false;
-  ops->add_flag("--json", ops_json, "one JSON object per line");
-  ops->callback([] { run_ops_bench(ops_json); });
-
-  add_bench_data(*bench);
-  add_bench_model(*bench);
-  add_bench_plan(*bench);
-  add_bench_planners(*bench);
+  auto* bench_cmd = app.add_subcommand("bench", "benchmarks: figures printed, never asserted");
+  bench_cmd->require_subcommand(1);
+  add_ops(*bench_cmd);
+  add_model(*bench_cmd);
+  add_plan(*bench_cmd);
+  add_planners(*bench_cmd);
+  add_data(*bench_cmd);
 }
 
 }  // namespace tddm::cli

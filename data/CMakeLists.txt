@@ -12,6 +12,7 @@ add_library(tddm_data STATIC
   chunk_codec.cpp
   scene_dataset.cpp
   scene_dataset_write.cpp
+  scenes_from_scenarios.cpp
   chunk_pipeline.cpp
   stats.cpp
   augment.cpp

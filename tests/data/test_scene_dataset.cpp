@@ -9,7 +9,9 @@
 #include "data/features.h"
 #include "data/grid_scenario.h"
 #include "data/loader.h"
+#include "data/scenario_io.h"
 #include "data/scene_dataset.h"
+#include "data/scenes_from_scenarios.h"
 #include "util/error.h"
 
 using namespace tddm;
@@ -240,4 +242,46 @@ TEST(SceneSchema, NamesMapToTheirMembersAndTheCommittedFileIsCurrent) {
   std::ifstream f(std::string(TDDM_SOURCE_DIR) + "/data/scene_schema.json");
   const std::string committed((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   EXPECT_EQ(committed, tddm::data::scene_schema_json()) << "regenerate it: tddm schema --out data/scene_schema.json";
+}
+
+// tddm scenes' pipeline: every sampled frame of every scenario, in file order, the same samples
+// as featurizing one at a time, whatever the thread count.
+TEST(ScenesFromScenarios, WritesEverySampledFrameInOrderForAnyThreadCount) {
+  const std::string scenarios = temp_path("scenes_src.h5");
+  std::vector<SceneSample> expected;
+  {
+    ScenarioWriter w(scenarios);
+    for (uint64_t seed : {1, 2, 3}) {
+      GridScenarioSpec spec;
+      spec.seed = seed;
+      spec.roads = 3;
+      spec.num_frames = 120;
+      w.add(make_grid_scenario(spec));
+    }
+    w.close();
+  }
+  const ScenarioFile file(scenarios);  // featurized as read back (the file rounds to its own precision)
+  for (size_t i = 0; i < file.size(); ++i) {
+    const Scenario s = file.read(i);
+    for (int64_t f : sample_frames(s, 7)) expected.push_back(scene_from_log(s, f));
+  }
+  for (int threads : {1, 2}) {
+    const std::string out = temp_path(cat("scenes_out_", threads, ".h5"));
+    ScenesFromScenariosOptions o;
+    o.every = 7;
+    o.threads = threads;
+    o.progress = false;
+    const ScenesWritten w = write_scenes_from_scenarios(scenarios, out, o);
+    EXPECT_EQ(w.scenarios, 3);
+    ASSERT_EQ(w.samples, int64_t(expected.size()));
+    const SceneDataset d(out);
+    ASSERT_EQ(d.size(), int64_t(expected.size()));
+    for (int64_t i = 0; i < d.size(); ++i) expect_equal(d.read(i), expected[size_t(i)]);
+    std::filesystem::remove(out);
+  }
+  ScenesFromScenariosOptions bad;
+  bad.every = 0;
+  EXPECT_NE(error_of([&] { write_scenes_from_scenarios(scenarios, temp_path("never.h5"), bad); }).find("--every"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(temp_path("never.h5")));
+  std::filesystem::remove(scenarios);
 }

@@ -1,0 +1,115 @@
+#include "bench/model.h"
+
+#include <algorithm>
+#include <memory>
+
+#include "bench/reference.h"
+#include "data/batch.h"
+#include "nn/model.h"
+#include "nn/scene_buffers.h"
+#include "train/step.h"
+#include "util/rng.h"
+
+namespace tddm::bench {
+
+namespace {
+
+using nn::Var;
+
+// A training batch at the stated occupancy: random scene tensors, random normalized targets.
+data::SceneBatch make_batch(int B, uint64_t seed) {
+  data::SceneBatch b = data::empty_batch(B);
+  const nn::SceneBuffers sc = nn::random_scene(B, 20, 3, 40, seed);
+  b.neighbor_agents_past = sc.agents, b.static_objects = sc.statics, b.lanes = sc.lanes;
+  b.lanes_speed_limit = sc.speed, b.lanes_has_speed_limit = sc.has_speed, b.route_lanes = sc.route, b.ego_current_state = sc.ego;
+  Rng rng(seed + 1);
+  for (float& v : b.ego_future_traj) v = float(rng.normal());
+  return b;
+}
+
+std::unique_ptr<train::Objective> make_objective(const nn::ModelConfig& model, train::TrainConfig& tc) {
+  tc.model = model;
+  Rng rng(5);
+  std::vector<float> anchors(size_t(model.decoder.anchors * model.future * 4));
+  for (float& v : anchors) v = float(rng.normal());
+  return std::make_unique<train::Objective>(tc, anchors, std::vector<float>{-0.5f, 0.0f, 1.0f, 0.0f});
+}
+
+// Batch-1 forward: encoders and one decoder call on all M anchors, no gradients.
+void forward_once(nn::TddmModel& model, ag::Tape<float>& tape, const data::SceneBatch& b) {
+  const auto& cfg = model.config();
+  tape.reset();
+  ag::NoGradGuard<float> guard(tape);
+  nn::Context ctx{tape, model.params()};
+  nn::Encoded enc = model.encode(ctx, nn::scene_inputs(b));
+  const int64_t M = cfg.decoder.anchors;
+  Var noisy = tape.constant(tape.alloc_zeroed(ag::Shape{1, M, cfg.future, 4}));
+  model.decode(ctx, enc, model.precompute(ctx, enc), noisy, std::vector<float>(size_t(M * cfg.decoder.groups), 0.5f));
+}
+
+// Where a training step's time goes by op kind: single-threaded, one shard, three steps.
+std::vector<OpProfileRow> profile_steps(nn::TddmModel& model, const train::Objective& obj, const data::SceneBatch& b) {
+  ag::Tape<float> tape;
+  tape.set_profiling(true);
+  for (int i = 0; i < 3; ++i) {
+    tape.reset();
+    model.params().store().zero_grad();
+    nn::Context ctx{tape, model.params(), true, 1};
+    nn::Encoded enc = model.encode(ctx, nn::scene_inputs(b));
+    Rng rng(static_cast<uint64_t>(i));
+    train::NoisedInputs in = obj.noise(b, rng);
+    const auto& cfg = model.config();
+    nn::DecoderOutput o = model.decode(ctx, enc, model.precompute(ctx, enc),
+                                       tape.constant_copy(in.noisy.data(), ag::Shape{b.size, cfg.decoder.anchors, cfg.future, 4}), in.t);
+    tape.backward(obj.loss(ctx, o, b, in).total);
+  }
+  tape.set_profiling(false);
+  std::vector<OpProfileRow> rows;
+  for (const auto& [name, t] : tape.profile()) rows.push_back({name, int64_t(t.calls), t.forward_s * 1e3, t.backward_s * 1e3});
+  std::sort(rows.begin(), rows.end(), [](const OpProfileRow& a, const OpProfileRow& b) {
+    return a.forward_ms + a.backward_ms > b.forward_ms + b.backward_ms;
+  });
+  return rows;
+}
+
+std::vector<ModelRow> torch_rows(const ModelBenchOptions& o) {
+  const json j = run_reference("bench_ref.py", cat("--config ", o.config, " --batch ", o.batch), "bench model");
+  std::vector<ModelRow> rows;
+  for (const auto& r : j["rows"])
+    rows.push_back({cat("torch ", j["torch"].get<std::string>()), r["threads"].get<int>(), r["step_ms"].get<double>(),
+                    r["samples_per_s"].get<double>(), r["latency_ms"].get<double>()});
+  return rows;
+}
+
+}  // namespace
+
+ModelBench run_model_bench(const ModelBenchOptions& o) {
+  TDDM_CHECK(o.batch >= 1 && o.shards >= 1 && o.shards <= o.batch, "bench model: --batch ", o.batch, " and --shards ",
+             o.shards, " need 1 <= shards <= batch");
+  const nn::ModelConfig cfg = nn::load_model_config(o.config, o.overrides);
+  nn::TddmModel model(cfg);
+  model.initialize(1);
+  train::TrainConfig tc;
+  const auto objective = make_objective(cfg, tc);
+  train::ShardedStep step(model, *objective, o.shards);
+  const data::SceneBatch batch = make_batch(o.batch, 11), single = make_batch(1, 12);
+  ag::Tape<float> tape;
+  ModelBench out;
+  out.parameters = model.counts().total;
+  out.anchors = cfg.decoder.anchors;
+  const int restore = num_threads();
+  for (int threads : o.threads) {
+    set_num_threads(threads);
+    int64_t k = 0;
+    const double step_s = median_seconds([&] { step.run(batch, 1, k++); }, o.step_timing);
+    const double lat = median_seconds([&] { forward_once(model, tape, single); }, o.latency_timing);
+    out.rows.push_back({"tddm (ours)", threads, step_s * 1e3, double(o.batch) / step_s, lat * 1e3});
+  }
+  set_num_threads(restore);
+  if (o.profile) out.profile = profile_steps(model, *objective, batch);
+  if (o.torch)
+    for (ModelRow& r : torch_rows(o)) out.rows.push_back(std::move(r));
+  return out;
+}
+
+}  // namespace tddm::bench

@@ -1,0 +1,127 @@
+#include "bench/ops.h"
+
+#include "autograd/kernels.h"
+#include "autograd/ops.h"
+#include "util/error.h"
+#include "util/rng.h"
+
+namespace tddm::bench {
+
+namespace {
+
+using ag::Buffer;
+using ag::Shape;
+using ag::Tape;
+using ag::Var;
+
+Buffer<float> random(Shape s, Rng& rng) {
+  Buffer<float> b(s);
+  for (auto& v : b.values()) v = float(rng.uniform(-1, 1));
+  return b;
+}
+
+// Plain Eigen C = A B^T with A [M, K], B [N, K].
+double gemm_seconds(const LinearShape& s, const TimingOptions& timing) {
+  Rng rng(1);
+  Buffer<float> A = random({s.M, s.K}, rng), B = random({s.N, s.K}, rng), C({s.M, s.N});
+  return median_seconds(
+      [&] {
+        ag::MatMap<float>(C.data(), s.M, s.N).noalias() =
+            ag::ConstMatMap<float>(A.data(), s.M, s.K) * ag::ConstMatMap<float>(B.data(), s.N, s.K).transpose();
+      },
+      timing);
+}
+
+void bench_linear(const LinearShape& s, int threads, const TimingOptions& timing, std::vector<OpRow>& rows) {
+  Rng rng(2);
+  Buffer<float> x = random({s.M, s.K}, rng), W = random({s.N, s.K}, rng), b = random({s.N}, rng);
+  Buffer<float> gW({s.N, s.K}), gb({s.N});
+  const std::string shape = cat(s.M, "x", s.K, "x", s.N);
+  const double flops = linear_flops(s);
+  const double gemm = flops / gemm_seconds(s, timing) * 1e-9;
+  Tape<float> tape;
+  const double fwd = median_seconds(
+      [&] {
+        tape.reset();
+        ag::linear(tape.constant(x.view()), tape.param(W.view(), gW.view()), tape.param(b.view(), gb.view()));
+      },
+      timing);
+  // Backward alone: one graph, its backward timed repeatedly (gradients accumulate; no allocation).
+  tape.reset();
+  Var<float> xv = tape.leaf(x.view());
+  Var<float> y = ag::linear(xv, tape.param(W.view(), gW.view()), tape.param(b.view(), gb.view()));
+  Buffer<float> seed = random({s.M, s.N}, rng);
+  const double bwd = median_seconds([&] { tape.backward(y, seed.view()); }, timing);
+  rows.push_back({"linear", shape, "fwd", threads, flops, fwd * 1e3, flops / fwd * 1e-9, gemm});
+  rows.push_back({"linear", shape, "bwd", threads, 2 * flops, bwd * 1e3, 2 * flops / bwd * 1e-9, gemm});
+}
+
+void bench_attention(const AttentionShape& s, int threads, const TimingOptions& timing, std::vector<OpRow>& rows) {
+  const auto [B, T, H, D] = s;
+  TDDM_CHECK(H > 0 && D % H == 0, "bench ops: attention width ", D, " is not a multiple of ", H, " heads");
+  Rng rng(3);
+  const int64_t dh = D / H;
+  Buffer<float> q = random({B, T, D}, rng), k = random({B, T, D}, rng), v = random({B, T, D}, rng);
+  Buffer<float> mask({B, T}, 1.0f);
+  const std::string shape = cat(T, "tok x ", H, "h x ", B, "b");
+  const double flops = attention_flops(s);
+  // Yardstick: the same per-(batch, head) GEMMs, plain Eigen, parallel over (batch, head).
+  Buffer<float> S({B * H, T, T}), O({B, T, D});
+  const double gemm_s = median_seconds(
+      [&] {
+        ag::parallel_for(B * H, T * T * dh, [&](int64_t bh) {
+          const int64_t b = bh / H, h = bh % H;
+          using HM = Eigen::Map<const Eigen::Matrix<float, -1, -1, Eigen::RowMajor>, 0, Eigen::OuterStride<>>;
+          using HMo = Eigen::Map<Eigen::Matrix<float, -1, -1, Eigen::RowMajor>, 0, Eigen::OuterStride<>>;
+          const Eigen::OuterStride<> st(D);
+          const int64_t at = b * T * D + h * dh;
+          ag::MatMap<float> Sm(S.data() + bh * T * T, T, T);
+          Sm.noalias() = HM(q.data() + at, T, dh, st) * HM(k.data() + at, T, dh, st).transpose();
+          HMo(O.data() + at, T, dh, st).noalias() = Sm * HM(v.data() + at, T, dh, st);
+        });
+      },
+      timing);
+  const double gemm = flops / gemm_s * 1e-9;
+  ag::AttentionOptions opt;
+  opt.heads = int(H);
+  Tape<float> tape;
+  const double fwd = median_seconds(
+      [&] {
+        tape.reset();
+        ag::attention(tape.constant(q.view()), tape.constant(k.view()), tape.constant(v.view()), mask.view(), opt);
+      },
+      timing);
+  tape.reset();
+  Var<float> out = ag::attention(tape.leaf(q.view()), tape.leaf(k.view()), tape.leaf(v.view()), mask.view(), opt);
+  Buffer<float> seed = random({B, T, D}, rng);
+  const double bwd = median_seconds([&] { tape.backward(out, seed.view()); }, timing);
+  rows.push_back({"attention", shape, "fwd", threads, flops, fwd * 1e3, flops / fwd * 1e-9, gemm});
+  rows.push_back({"attention", shape, "bwd", threads, 2 * flops, bwd * 1e3, 2 * flops / bwd * 1e-9, gemm});
+}
+
+}  // namespace
+
+OpsBenchPlan model_shapes() {
+  OpsBenchPlan p;
+  p.linear = {{2240, 192, 192}, {40, 192, 768}, {2240, 192, 768}};
+  p.attention = {{8, 107, 6, 192}};
+  return p;
+}
+
+double linear_flops(const LinearShape& s) { return 2.0 * double(s.M) * double(s.K) * double(s.N); }
+
+double attention_flops(const AttentionShape& s) { return 4.0 * double(s.B) * double(s.T) * double(s.T) * double(s.D); }
+
+std::vector<OpRow> run_ops_bench(const OpsBenchPlan& plan) {
+  std::vector<OpRow> rows;
+  const int restore = num_threads();
+  for (int threads : plan.threads) {
+    set_num_threads(threads);
+    for (const LinearShape& s : plan.linear) bench_linear(s, threads, plan.timing, rows);
+    for (const AttentionShape& s : plan.attention) bench_attention(s, threads, plan.timing, rows);
+  }
+  set_num_threads(restore);
+  return rows;
+}
+
+}  // namespace tddm::bench

@@ -1,0 +1,32 @@
+// tddm bench plan: latency of one planning call (encoder + every solver step, both CFG paths) at
+// batch 1, per thread count: median and p99. A model folder, or a model config with random weights;
+// optionally the PyTorch reference (tests/reference/bench_plan_ref.py) running the same algorithm.
+#pragma once
+#include <string>
+#include <vector>
+
+namespace tddm::bench {
+
+struct PlanBenchOptions {
+  std::string model;   // a model folder (tddm export), or
+  std::string config;  // a model config JSON with random weights
+  int calls = 50;      // timed calls per thread count
+  std::vector<int> threads{1, 2};
+  bool torch = false;
+};
+
+struct PlanRow {
+  std::string impl;
+  int threads;
+  double median_ms, p99_ms;
+};
+
+struct PlanBench {
+  std::string what;  // the model folder or config timed
+  int steps = 0, paths = 0, anchors = 0;
+  std::vector<PlanRow> rows;
+};
+
+PlanBench run_plan_bench(const PlanBenchOptions& o);
+
+}  // namespace tddm::bench
