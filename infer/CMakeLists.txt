@@ -7,6 +7,7 @@ add_library(tddm_infer STATIC
   open_loop.cpp
   open_loop_run.cpp
   plan_svg.cpp
+  plan_trace.cpp
   probe.cpp
 )
 target_link_libraries(tddm_infer PUBLIC tddm_nn tddm_sim tddm_data tddm_autograd tddm_util)

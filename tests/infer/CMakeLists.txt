@@ -4,3 +4,4 @@ set_tests_properties(pytorch_roundtrip PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60
 tddm_add_test(test_shipped_model SOURCES test_shipped_model.cpp LIBS tddm_infer tddm_world)
 tddm_add_test(test_hybrid SOURCES test_hybrid.cpp LIBS tddm_infer tddm_world)
 tddm_add_test(test_open_loop SOURCES test_open_loop.cpp LIBS tddm_infer tddm_world)
+tddm_add_test(test_plan_trace SOURCES test_plan_trace.cpp LIBS tddm_infer tddm_world)
