@@ -73,7 +73,7 @@ std::vector<OpProfileRow> profile_steps(nn::TddmModel& model, const train::Objec
 }
 
 std::vector<ModelRow> torch_rows(const ModelBenchOptions& o) {
-  const json j = run_reference("bench_ref.py", cat("--config ", o.config, " --batch ", o.batch), "bench model");
+  const json j = run_reference("bench_ref.py", {"--config", o.config, "--batch", std::to_string(o.batch)}, "bench model");
   std::vector<ModelRow> rows;
   for (const auto& r : j["rows"])
     rows.push_back({cat("torch ", j["torch"].get<std::string>()), r["threads"].get<int>(), r["step_ms"].get<double>(),

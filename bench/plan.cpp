@@ -85,7 +85,7 @@ PlanBench run_plan_bench(const PlanBenchOptions& o) {
   }
   set_num_threads(restore);
   if (o.torch) {
-    const json j = run_reference("bench_plan_ref.py", cat("--config ", m.config_path, " --calls ", o.calls), "bench plan");
+    const json j = run_reference("bench_plan_ref.py", {"--config", m.config_path, "--calls", std::to_string(o.calls)}, "bench plan");
     for (const auto& r : j["rows"])
       out.rows.push_back({cat("torch ", j["torch"].get<std::string>()), r["threads"].get<int>(), r["median_ms"].get<double>(),
                           r["p99_ms"].get<double>()});

@@ -1,18 +1,21 @@
 // The PyTorch reference scripts (tests/reference/*.py) run beside our figures (bench --torch).
 #pragma once
 #include <string>
+#include <vector>
 
 #include "util/config.h"
 
 namespace tddm::bench {
 
-// The shell command that runs `script` from $TDDM_REFERENCE_DIR (default tests/reference, relative
-// to the working directory) with $TDDM_PYTHON (default .venv/bin/python, else python3). No source
-// path is compiled into the binary. An error names the script when it is not there.
-std::string reference_command(const std::string& script);
+// The interpreter and script that run `script`: the script from $TDDM_REFERENCE_DIR (default
+// tests/reference, relative to the working directory), the interpreter from $TDDM_PYTHON (default
+// .venv/bin/python, else python3 on the PATH). No source path is compiled into the binary. An error
+// names the script when it is not there.
+std::vector<std::string> reference_argv(const std::string& script);
 
-// Runs the script with `args` and "--out FILE", and returns FILE's JSON; an error says how to install
-// torch when the script fails.
-json run_reference(const std::string& script, const std::string& args, const std::string& what);
+// Runs the script with `args` and "--out FILE" (a fresh file in the temporary directory) as an argv
+// vector, never through a shell, so paths with spaces or `;` are passed as they are; returns FILE's
+// JSON. An error names `what` and says how to install torch when the script fails.
+json run_reference(const std::string& script, const std::vector<std::string>& args, const std::string& what);
 
 }  // namespace tddm::bench

@@ -1,7 +1,9 @@
 // The benchmark drivers: what they count and report (FLOPs, calls, rows, samples), never how fast.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 
 #include "bench/data.h"
@@ -9,6 +11,7 @@
 #include "bench/ops.h"
 #include "bench/plan.h"
 #include "bench/planners.h"
+#include "bench/reference.h"
 #include "data/grid_scenario.h"
 #include "data/scenario_io.h"
 #include "sim/baselines.h"
@@ -204,4 +207,32 @@ TEST(BenchData, FiguresForTheBuilderTheFileAndEachLoaderSetting) {
   EXPECT_DOUBLE_EQ(half_locked.max_gain(2), 1.0 / (0.5 + 0.25));
   o.modes = {"mmap"};
   EXPECT_NE(error_of([&] { run_data_bench(o); }).find("'mmap' is neither raw nor hdf5"), std::string::npos);
+}
+
+TEST(BenchReference, RunsTheScriptWithAnArgvNeverThroughAShell) {
+  const std::filesystem::path dir = temp_path("reference");
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "echo_args.py") << "import json, sys\n"
+                                         "out = sys.argv[sys.argv.index('--out') + 1]\n"
+                                         "json.dump({'args': sys.argv[1:]}, open(out, 'w'))\n";
+  std::ofstream(dir / "fails.py") << "import sys\nsys.exit(3)\n";
+  ::setenv("TDDM_REFERENCE_DIR", dir.c_str(), 1);
+  ::setenv("TDDM_PYTHON", "python3", 1);
+  const std::string marker = (dir / "ran").string();
+  const std::string hostile = "my model; touch " + marker + "; echo";  // a path a shell would split and run
+  const json j = run_reference("echo_args.py", {"--config", hostile}, "bench test");
+  const auto args = j["args"].get<std::vector<std::string>>();
+  ASSERT_EQ(args.size(), 4u);
+  EXPECT_EQ(args[0], "--config");
+  EXPECT_EQ(args[1], hostile);
+  EXPECT_EQ(args[2], "--out");
+  EXPECT_FALSE(std::filesystem::exists(marker));
+  EXPECT_FALSE(std::filesystem::exists(args[3]));  // the result file is removed once read
+  EXPECT_NE(error_of([] { run_reference("fails.py", {}, "bench test"); }).find("bench test: the PyTorch reference failed"),
+            std::string::npos);
+  EXPECT_NE(error_of([] { run_reference("missing.py", {}, "bench test"); }).find("missing.py: no such reference script"),
+            std::string::npos);
+  ::unsetenv("TDDM_REFERENCE_DIR");
+  ::unsetenv("TDDM_PYTHON");
+  std::filesystem::remove_all(dir);
 }
