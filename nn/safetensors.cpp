@@ -1,5 +1,7 @@
 #include "nn/safetensors.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 
@@ -35,6 +37,39 @@ json read_header(const std::string& path, std::ifstream& in, uint64_t& data_star
   } catch (const json::parse_error& e) {
     fail(path, ": corrupt safetensors header: ", e.what());
   }
+}
+
+// The header's tensor entries must tile the data section: each [begin, end) inside it, none
+// overlapping another, no bytes unclaimed (as the format requires). Overlapping entries would let one
+// stored tensor be read as two parameters.
+void check_layout(const std::string& path, const json& header, uint64_t data_bytes) {
+  if (!header.is_object()) fail(path, ": corrupt safetensors header (not a JSON object)");
+  std::vector<std::pair<std::pair<uint64_t, uint64_t>, std::string>> spans;
+  for (auto it = header.begin(); it != header.end(); ++it) {
+    if (it.key() == "__metadata__") continue;
+    const json& t = it.value();
+    const bool ok = t.is_object() && t.contains("dtype") && t["dtype"].is_string() && t.contains("shape") &&
+                    t["shape"].is_array() && t.contains("data_offsets") && t["data_offsets"].is_array() &&
+                    t["data_offsets"].size() == 2 && t["data_offsets"][0].is_number_unsigned() &&
+                    t["data_offsets"][1].is_number_unsigned();
+    if (!ok) fail(path, ": tensor '", it.key(), "' needs dtype, shape and two unsigned data_offsets");
+    for (const json& d : t["shape"])
+      if (!d.is_number_unsigned()) fail(path, ": tensor '", it.key(), "' has a shape entry that is not a non-negative integer");
+    const uint64_t begin = t["data_offsets"][0], end = t["data_offsets"][1];
+    if (begin > end || end > data_bytes)
+      fail(path, ": tensor '", it.key(), "' has data offsets [", begin, ", ", end, ") outside the ", data_bytes,
+           "-byte data section (file truncated?)");
+    spans.push_back({{begin, end}, it.key()});
+  }
+  std::sort(spans.begin(), spans.end());
+  uint64_t covered = 0;
+  for (size_t i = 0; i < spans.size(); ++i) {
+    const auto& [range, name] = spans[i];
+    if (range.first < covered) fail(path, ": tensors '", spans[i - 1].second, "' and '", name, "' overlap in the data section");
+    if (range.first > covered) fail(path, ": ", range.first - covered, " bytes before tensor '", name, "' belong to no tensor");
+    covered = range.second;
+  }
+  if (covered != data_bytes) fail(path, ": ", data_bytes - covered, " bytes at the end of the data section belong to no tensor");
 }
 
 }  // namespace
@@ -75,6 +110,7 @@ json load_safetensors(const std::string& path, ag::ParameterStore<float>& store,
   std::ifstream in;
   uint64_t data_start = 0, file_size = 0;
   json header = read_header(path, in, data_start, file_size);
+  check_layout(path, header, file_size - data_start);
   std::vector<float>& dst = values ? *values : store.values();
   dst.resize(size_t(store.numel()));
   for (auto it = header.begin(); it != header.end(); ++it) {
@@ -99,6 +135,9 @@ json load_safetensors(const std::string& path, ag::ParameterStore<float>& store,
     in.seekg(std::streamoff(data_start + off[0]));
     if (!in.read(reinterpret_cast<char*>(dst.data() + e.offset), std::streamsize(off[1] - off[0])))
       fail(path, ": tensor '", e.name, "': read failed");
+    for (int64_t i = 0; i < e.shape.numel(); ++i)
+      if (!std::isfinite(dst[size_t(e.offset + i)]))
+        fail(path, ": tensor '", e.name, "' holds ", dst[size_t(e.offset + i)], " at element ", i, " (weights must be finite)");
   }
   json meta = header.value("__metadata__", json::object());
   return meta;

@@ -1,6 +1,9 @@
 // Model structure: the paper's parameter counts, config errors, safetensors round trip and errors.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -68,4 +71,93 @@ TEST(Model, SafetensorsRoundTripAndMismatchNamed) {
   // A truncated file is an error naming it.
   std::filesystem::resize_file(path, std::filesystem::file_size(path) - 100);
   EXPECT_THROW(load_safetensors(path, b.params().store()), Error);
+}
+
+namespace {
+
+// A safetensors file's header, and a rewrite of it with the same data bytes (what a hostile or
+// buggy exporter could produce).
+struct SafetensorsFile {
+  json header;
+  std::string data;
+  static SafetensorsFile read(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    uint64_t len = 0;
+    for (int i = 7; i >= 0; --i) len = (len << 8) | uint8_t(bytes[size_t(i)]);
+    return {json::parse(bytes.substr(8, len)), bytes.substr(8 + len)};
+  }
+  void write(const std::string& path) const {
+    const std::string text = header.dump();
+    std::string bytes(8, '\0');
+    for (int i = 0; i < 8; ++i) bytes[size_t(i)] = char((uint64_t(text.size()) >> (8 * i)) & 0xff);
+    std::ofstream(path, std::ios::binary) << bytes << text << data;
+  }
+};
+
+std::string load_error(const std::string& path, ag::ParameterStore<float>& store) {
+  try {
+    load_safetensors(path, store);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Model, SafetensorsRefusesOverlapsGapsAndNonFiniteWeights) {
+  ModelConfig cfg;
+  cfg.hidden = 16, cfg.heads = 2, cfg.encoder.fusion_depth = 1, cfg.decoder.depth = 1;
+  TddmModel a(cfg);
+  a.initialize(7);
+  const auto dir = std::filesystem::temp_directory_path() / ("tddm_test_safetensors_layout_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string good = (dir / "good.safetensors").string(), bad = (dir / "bad.safetensors").string();
+  save_safetensors(good, a.params().store(), {});
+  TddmModel b(cfg);
+  ASSERT_EQ(load_error(good, b.params().store()), "");
+
+  // Two tensors of one size pointed at the same bytes: each would load, one as the other.
+  SafetensorsFile f = SafetensorsFile::read(good);
+  std::string first, second;
+  for (auto it = f.header.begin(); it != f.header.end() && second.empty(); ++it)
+    for (auto jt = std::next(it); jt != f.header.end(); ++jt)
+      if (it.key() != "__metadata__" && jt.key() != "__metadata__" && it.value()["shape"] == jt.value()["shape"]) {
+        first = it.key(), second = jt.key();
+        break;
+      }
+  ASSERT_FALSE(second.empty());
+  SafetensorsFile overlap = f;
+  overlap.header[second]["data_offsets"] = f.header[first]["data_offsets"];
+  overlap.write(bad);
+  EXPECT_NE(load_error(bad, b.params().store()).find("overlap in the data section"), std::string::npos);
+
+  SafetensorsFile trailing = f;
+  trailing.data += std::string(4, '\0');
+  trailing.write(bad);
+  EXPECT_NE(load_error(bad, b.params().store()).find("4 bytes at the end of the data section"), std::string::npos);
+
+  SafetensorsFile reversed = f;
+  reversed.header[first]["data_offsets"] = {f.header[first]["data_offsets"][1], f.header[first]["data_offsets"][0]};
+  reversed.write(bad);
+  EXPECT_NE(load_error(bad, b.params().store()).find("tensor '" + first + "' has data offsets"), std::string::npos);
+
+  SafetensorsFile untyped = f;
+  untyped.header[first].erase("dtype");
+  untyped.write(bad);
+  EXPECT_NE(load_error(bad, b.params().store()).find("tensor '" + first + "' needs dtype"), std::string::npos);
+
+  // One NaN or Inf weight anywhere: refused, naming the tensor (a plan from it would be NaN).
+  for (float v : {std::nanf(""), INFINITY}) {
+    TddmModel c(cfg);
+    c.initialize(7);
+    const auto& e = c.params().store().entries().back();
+    c.params().store().values()[size_t(e.offset + e.shape.numel() - 1)] = v;
+    save_safetensors(bad, c.params().store(), {});
+    const std::string err = load_error(bad, b.params().store());
+    EXPECT_NE(err.find("tensor '" + e.name + "' holds"), std::string::npos) << err;
+    EXPECT_NE(err.find("weights must be finite"), std::string::npos) << err;
+  }
+  std::filesystem::remove_all(dir);
 }
