@@ -1,5 +1,7 @@
 #include "train/checkpoint.h"
 
+#include <cmath>
+
 #include "util/error.h"
 #include "util/files.h"
 #include "util/h5.h"
@@ -57,6 +59,13 @@ void load_checkpoint(const std::string& path, nn::TddmModel& model, std::vector<
     dst = h5::read<float>(root, key);
     TDDM_CHECK(int64_t(dst.size()) == store.numel(), path, ": dataset '", key, "' has ", dst.size(), " values, expected ",
                store.numel());
+    // Training never writes a non-finite value (a non-finite step is skipped), so one here is corruption.
+    for (int i = 0; i < store.count(); ++i) {
+      const auto& e = store.entry(i);
+      for (int64_t j = 0; j < e.shape.numel(); ++j)
+        TDDM_CHECK(std::isfinite(dst[size_t(e.offset + j)]), path, ": dataset '", key, "' holds ", dst[size_t(e.offset + j)],
+                   " in parameter '", e.name, "' (element ", j, "): the checkpoint is corrupt");
+    }
   };
   read_flat("params", store.values());
   read_flat("ema", ema);
@@ -73,6 +82,10 @@ void load_checkpoint(const std::string& path, nn::TddmModel& model, std::vector<
   TDDM_CHECK(sums.size() == 6, path, ": dataset 'running' must hold 6 sums");
   state.running.set_sums(sums);
   state.running.count = h5::attr_int(root, "running_count");
+  TDDM_CHECK(state.step >= 0 && state.samples >= 0 && state.skipped >= 0 && adam.steps() >= 0 && state.running.count >= 0 &&
+                 state.loader.epoch >= 0 && state.loader.position >= 0 && std::isfinite(state.elapsed_s),
+             path, ": negative or non-finite counters (step ", state.step, ", samples ", state.samples, ", adam_steps ",
+             adam.steps(), "): the checkpoint is corrupt");
 }
 
 json checkpoint_config(const std::string& path) {
