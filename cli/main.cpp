@@ -5,6 +5,19 @@
 #include "infer/planner.h"
 #include "cli/cli.h"
 #include "util/error.h"
+#include "util/threads.h"
+
+namespace {
+
+// Every --jobs and --threads option of every subcommand, bounded once here (util/threads.h's limit),
+// so a command added later cannot forget it.
+void bound_thread_options(CLI::App& app) {
+  for (CLI::Option* o : app.get_options([](CLI::Option*) { return true; }))
+    if (o->check_lname("jobs") || o->check_lname("threads")) o->check(CLI::Range(0, tddm::max_threads()));
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) bound_thread_options(*sub);
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"tddm: the Temporally Decoupled Diffusion Model planner (train, run, evaluate)"};
@@ -22,6 +35,7 @@ int main(int argc, char** argv) {
   tddm::cli::add_sim_commands(app);
   tddm::cli::add_sweep_commands(app);
   tddm::cli::add_world_commands(app);
+  bound_thread_options(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -6,6 +6,7 @@
 
 #include "util/error.h"
 #include "util/fields.h"
+#include "util/threads.h"
 
 namespace tddm::train {
 
@@ -98,7 +99,7 @@ const Fields<TrainConfig>& train_fields() {
           .add("epochs", &C::epochs, at_least(0.0))
           .add("time_limit_s", &C::time_limit_s, at_least(0.0))
           .add("seed", &C::seed)
-          .add("threads", &C::threads, at_least(0))
+          .add("threads", &C::threads, within(0, max_threads()))
           .add("log.every", &C::log_every, at_least(1))
           .add("log.val_every", &C::val_every, at_least(1))
           .add("log.checkpoint_every", &C::checkpoint_every, at_least(1))

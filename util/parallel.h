@@ -18,6 +18,8 @@
 
 #include <omp.h>
 
+#include "util/threads.h"
+
 namespace tddm {
 
 namespace detail {
@@ -42,7 +44,7 @@ class FirstError {
   std::atomic<int64_t> lowest_{std::numeric_limits<int64_t>::max()};
 };
 
-inline int team_size(int threads) { return threads > 0 ? threads : omp_get_max_threads(); }
+inline int team_size(int threads) { return threads > 0 ? checked_threads(threads, "threads") : omp_get_max_threads(); }
 
 }  // namespace detail
 

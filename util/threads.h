@@ -1,10 +1,17 @@
-// One place that sets the thread count for both OpenMP loops and Eigen's GEMMs.
+// One place that sets the thread count for both OpenMP loops and Eigen's GEMMs, and bounds it.
 #pragma once
 #include <chrono>
+#include <string>
 
 namespace tddm {
 
-// n <= 0 keeps the default (all cores, or OMP_NUM_THREADS).
+// The most threads any option may ask for: max(64, 4 x this machine's hardware threads). Far more
+// than that only exhausts the process (libgomp segfaults near 100 000) and is never faster.
+int max_threads();
+// n itself when 0 <= n <= max_threads() (0: the default); otherwise an error naming `what` and the limit.
+int checked_threads(int n, const std::string& what);
+
+// n <= 0 keeps the default (all cores, or OMP_NUM_THREADS); n above max_threads() is an error.
 void set_num_threads(int n);
 int num_threads();
 

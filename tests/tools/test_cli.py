@@ -122,6 +122,16 @@ if "resume" not in failures and "SIGINT" not in failures:
                   os.path.join(TMP, "tuned3"), 'data.train=["%s"]' % scenes, "steps=5"], "/nonexistent/model",
                  "--init from a folder that does not exist")
 
+# Thread counts far beyond the machine are refused before anything starts (libgomp used to segfault
+# near 100 000; 20 000 simulation workers sat silent for a minute), on every command that takes one.
+for cmd in (["simulate", "--planner", "idm", "--scenarios", "none.h5", "--jobs", "100000"],
+            ["evaluate", "--model", "models/tddm-world", "--scenes", "none.h5", "--jobs", "20000"],
+            ["scenes", "--scenarios", "none.h5", "--out", os.path.join(TMP, "s.h5"), "--threads", "100000"],
+            ["generate", "--out", os.path.join(TMP, "g"), "--scenarios", "1", "--jobs", "-3"]):
+    expect_error(cmd, "--jobs: Value " + cmd[-1], "%s %s %s" % (cmd[0], cmd[-2], cmd[-1]))  # --threads is --jobs' alias
+expect_error(["train", "--config", "configs/train/tiny.json", "--out", os.path.join(TMP, "t"), "threads=100000"], "threads",
+             "train with threads=100000")
+
 r = run("info", "--config", "configs/train/small.json", "model.hidden=64", "--json")
 ok = r.returncode == 0 and json.loads(r.stdout)["parameters"]["total"] > 0
 print("%s info on a training config with overrides" % ("ok  " if ok else "FAIL"))

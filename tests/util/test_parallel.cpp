@@ -89,3 +89,16 @@ TEST(ParallelForOrdered, PerThreadStateAndItsSetupError) {
   });
   EXPECT_EQ(e, "cannot open the model");
 }
+
+TEST(Threads, CountsBeyondTheLimitAreRefusedNamingIt) {
+  EXPECT_GE(max_threads(), 64);
+  EXPECT_EQ(checked_threads(0, "--jobs"), 0);
+  EXPECT_EQ(checked_threads(max_threads(), "--jobs"), max_threads());
+  EXPECT_NE(error_of([] { checked_threads(100000, "--jobs"); }).find("--jobs 100000: must lie in [0, "), std::string::npos);
+  EXPECT_NE(error_of([] { checked_threads(-1, "--jobs"); }).find("--jobs -1"), std::string::npos);
+  EXPECT_NE(error_of([] { set_num_threads(100000); }).find("threads 100000"), std::string::npos);
+  // The parallel loop refuses before it starts a team (no item runs).
+  int ran = 0;
+  EXPECT_NE(error_of([&] { parallel_for_ordered(4, 100000, [&](int64_t) { ++ran; }); }).find("threads 100000"), std::string::npos);
+  EXPECT_EQ(ran, 0);
+}
