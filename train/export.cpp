@@ -14,6 +14,36 @@ namespace tddm::train {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// The files an export writes; anything else in an existing folder (a model card, check.json) is the
+// user's and moves into the new folder with it.
+bool written_by_export(const fs::path& name) {
+  for (const char* f : {"model.safetensors", "config.json", "anchors.h5", "stats.json"})
+    if (name == f) return true;
+  return false;
+}
+
+// An existing --out is replaced only when it is empty or a model folder (its config.json says so):
+// never a folder that holds something else, which replacing would delete.
+void check_replaceable(const fs::path& out) {
+  if (!fs::exists(out)) return;
+  TDDM_CHECK(fs::is_directory(out), out.string(), ": exists and is not a folder; choose another --out");
+  if (fs::is_empty(out)) return;
+  const fs::path cfg = out / "config.json";
+  bool model_folder = false;
+  if (fs::exists(cfg)) {
+    try {
+      model_folder = load_json_file(cfg.string()).value("format", "") == "tddm.model_folder";
+    } catch (const Error&) {
+    }
+  }
+  TDDM_CHECK(model_folder, out.string(), ": exists and is not a model folder (no config.json with format "
+             "tddm.model_folder); refusing to replace it: choose another --out or remove it yourself");
+}
+
+}  // namespace
+
 int64_t export_model_folder(const std::string& run_dir, const std::string& out_dir, int64_t step) {
   const std::string cfg_path = (fs::path(run_dir) / "config.json").string();
   const json run = load_json_file(cfg_path);
@@ -32,6 +62,7 @@ int64_t export_model_folder(const std::string& run_dir, const std::string& out_d
                        {"diffusion", run["diffusion"]},
                        {"source", {{"run", fs::absolute(run_dir).string()}, {"step", state.step}, {"weights", "ema"}}}};
   const fs::path out(out_dir), tmp(out_dir + ".tmp." + std::to_string(::getpid()));
+  check_replaceable(out);
   fs::remove_all(tmp);
   make_dirs(tmp.string());
   nn::save_safetensors((tmp / "model.safetensors").string(), model.params().store(),
@@ -39,6 +70,10 @@ int64_t export_model_folder(const std::string& run_dir, const std::string& out_d
   write_text_atomic((tmp / "config.json").string(), config.dump(2) + "\n");
   fs::copy_file(fs::path(run_dir) / "anchors.h5", tmp / "anchors.h5");
   fs::copy_file(fs::path(run_dir) / "stats.json", tmp / "stats.json");
+  if (fs::exists(out))
+    for (const auto& e : fs::directory_iterator(out))
+      if (!written_by_export(e.path().filename()))
+        fs::copy(e.path(), tmp / e.path().filename(), fs::copy_options::recursive | fs::copy_options::copy_symlinks);
   const fs::path old(out_dir + ".old." + std::to_string(::getpid()));
   if (fs::exists(out)) fs::rename(out, old);
   fs::rename(tmp, out);

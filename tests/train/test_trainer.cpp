@@ -126,9 +126,24 @@ TEST(Export, FolderHoldsTheEmaWeightsBitExactly) {
   EXPECT_EQ(f.model_config.to_json(), cfg.model.to_json());
   EXPECT_EQ(f.sampler.to_json(), cfg.inference.to_json());  // every sampler key travels
   EXPECT_EQ(f.anchors.k, cfg.model.decoder.anchors);
-  // Exporting again over it replaces it whole.
+  // Exporting again over it replaces the export's files and keeps the user's (a model card).
+  write_text_atomic(folder + "/MODEL_CARD.md", "# card\n");
   EXPECT_EQ(train::export_model_folder(run, folder), 10);
   EXPECT_FALSE(std::filesystem::exists(folder + ".tmp." + std::to_string(::getpid())));
+  EXPECT_EQ(read_text(folder + "/MODEL_CARD.md"), "# card\n");
+  EXPECT_EQ(infer::load_model_folder(folder).model->params().store().values(), t.ema());
+  // A folder that is not a model folder is never replaced (it used to be deleted whole).
+  const std::string precious = fresh_dir("export_precious");
+  make_dirs(precious);
+  write_text_atomic(precious + "/notes.txt", "mine\n");
+  try {
+    train::export_model_folder(run, precious);
+    FAIL() << "exported over a folder that is not a model folder";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("is not a model folder"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(read_text(precious + "/notes.txt"), "mine\n");
+  EXPECT_FALSE(std::filesystem::exists(precious + "/model.safetensors"));
 }
 
 TEST(Export, KeptCheckpointsExportByStep) {
