@@ -58,8 +58,8 @@ void add_data_commands(CLI::App& app) {
   cmd->add_option("--out", scenes.out, "output scene-tensor HDF5 file")->required();
   cmd->add_option("--every", scenes.every, "one sample every K frames (frames 20, 20+K, ... with 8 s of future)");
   cmd->add_option("--jobs,--threads", scenes.threads, "worker threads (0 = all cores)");
-  cmd->add_option("--chunk", scenes.chunk, "samples per HDF5 chunk (64-256)");
-  cmd->add_option("--deflate", scenes.deflate, "zlib level 0-9");
+  cmd->add_option("--chunk", scenes.chunk, "samples per HDF5 chunk (64-256)")->check(CLI::Range(1, 65536));
+  cmd->add_option("--deflate", scenes.deflate, "zlib level 0-9")->check(CLI::Range(0, 9));
   cmd->callback([] { run_scenes(scenes); });
 
   static StatsArgs stats;

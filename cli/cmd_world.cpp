@@ -147,7 +147,7 @@ void add_world_commands(CLI::App& app) {
   static GenerateArgs gen;
   auto* g = app.add_subcommand("generate", "generate synthetic driving scenarios: scenarios.h5 and scenes.h5");
   g->add_option("--out", gen.out, "output directory")->required();
-  g->add_option("--scenarios", gen.count, "number of scenarios")->required();
+  g->add_option("--scenarios", gen.count, "number of scenarios")->required()->check(CLI::Range(int64_t(1), world::kMaxGeneratedScenarios));
   g->add_option("--seed", gen.seed, "seed (the output depends on nothing else)");
   g->add_option("--types", gen.types, "scenario types (nuPlan names, comma separated; default: all 14, spread evenly)");
   g->add_option("--jobs", gen.jobs, "threads (0: all cores)");

@@ -7,7 +7,7 @@
 namespace tddm::data {
 
 ChunkPipeline::ChunkPipeline(int threads, int deflate) : deflate_(deflate) {
-  const int n = threads > 0 ? threads : std::max(1, num_threads());
+  const int n = threads > 0 ? checked_threads(threads, "threads") : std::max(1, num_threads());
   max_in_flight_ = uint64_t(4 * n);
   for (int i = 0; i < n; ++i) threads_.emplace_back([this] { work(); });
 }
@@ -52,12 +52,21 @@ void ChunkPipeline::work() {
       job = std::move(queue_.front());
       queue_.pop_front();
     }
-    // Encode outside every lock: this is the part that runs in parallel.
-    std::vector<uint8_t> shuffled(job.raw.size());
-    codec::shuffle(job.raw.data(), shuffled.data(), job.raw.size(), job.elem_size);
-    std::vector<uint8_t> packed = codec::deflate(shuffled.data(), shuffled.size(), deflate_);
+    // Encode outside every lock: this is the part that runs in parallel. An error is kept, never
+    // thrown on this thread (that would terminate the process), and reported by submit() or finish();
+    // chunks take their turn in ticket order, so the error reported is the first chunk's.
+    std::vector<uint8_t> packed;
+    std::string encode_error;
+    try {
+      std::vector<uint8_t> shuffled(job.raw.size());
+      codec::shuffle(job.raw.data(), shuffled.data(), job.raw.size(), job.elem_size);
+      packed = codec::deflate(shuffled.data(), shuffled.size(), deflate_);
+    } catch (const std::exception& e) {
+      encode_error = cat(job.where, ": ", e.what());
+    }
     std::unique_lock<std::mutex> lock(mu_);
     turn_cv_.wait(lock, [&] { return next_to_write_ == job.ticket; });
+    if (error_.empty() && !encode_error.empty()) error_ = encode_error;
     if (error_.empty() && H5Dwrite_chunk(job.ds, H5P_DEFAULT, 0, job.offset.data(), packed.size(), packed.data()) < 0)
       error_ = cat(job.where, ": write failed");
     ++next_to_write_;

@@ -8,6 +8,7 @@
 #include "util/error.h"
 #include "util/files.h"
 #include "util/h5.h"
+#include "util/threads.h"
 
 namespace tddm::data {
 
@@ -27,6 +28,19 @@ void check_sample(const SceneSample& s, const std::string& where) {
   }
 }
 
+namespace {
+
+// Checked before anything is created: a bad level would otherwise fail on the compression threads.
+const std::string& checked_options(const std::string& path, const SceneWriteOptions& o) {
+  TDDM_CHECK(o.chunk_samples >= 1 && o.chunk_samples <= 65536, path, ": chunk_samples must lie in [1, 65536], got ",
+             o.chunk_samples);
+  TDDM_CHECK(o.deflate >= 0 && o.deflate <= 9, path, ": deflate (the zlib level) must lie in [0, 9], got ", o.deflate);
+  checked_threads(o.threads, path + ": threads");
+  return path;
+}
+
+}  // namespace
+
 struct SceneDatasetWriter::Impl {
   AtomicPath out;
   std::optional<h5::File> file;
@@ -38,8 +52,7 @@ struct SceneDatasetWriter::Impl {
   bool closed = false;
 
   Impl(const std::string& path, const SceneWriteOptions& o)
-      : out(path), file(h5::File::create(out.temp())), pipeline(o.threads, o.deflate), opt(o) {
-    TDDM_CHECK(opt.chunk_samples >= 1, path, ": chunk_samples must be >= 1");
+      : out(checked_options(path, o)), file(h5::File::create(out.temp())), pipeline(o.threads, o.deflate), opt(o) {
     const h5t::TableOptions topt{hsize_t(opt.chunk_samples), opt.deflate, &pipeline};
     for (const SceneKey& k : scene_keys()) {
       const h5::Dims shape(k.shape.begin(), k.shape.end());

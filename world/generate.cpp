@@ -338,7 +338,8 @@ class BlockWriter {
 
 GenerateReport generate_dataset(const GenerateOptions& opt) {
   TDDM_CHECK(!opt.out_dir.empty(), "generate: --out is required");
-  TDDM_CHECK(opt.count > 0, "generate: --scenarios must be positive, got ", opt.count);
+  TDDM_CHECK(opt.count > 0 && opt.count <= kMaxGeneratedScenarios, "generate: --scenarios must lie in [1, ",
+             kMaxGeneratedScenarios, "], got ", opt.count);
   TDDM_CHECK(opt.jobs >= 0, "generate: --jobs must be >= 0, got ", opt.jobs);
   std::vector<int> types = opt.types;
   if (types.empty())

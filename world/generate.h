@@ -50,9 +50,13 @@ GeneratedScenario generate_scenario(uint64_t scenario_seed, int type, const std:
 // non-reactive log replay.
 std::string expert_log_problem(const data::Scenario& s, double* score = nullptr);
 
+// The most scenarios one call writes: 10 million (about 11 TB with scene tensors at 1.1 MB each).
+// A count parsed from a typo (20 digits) is an error, not a run that never ends.
+constexpr int64_t kMaxGeneratedScenarios = 10'000'000;
+
 struct GenerateOptions {
   std::string out_dir;
-  int64_t count = 0;
+  int64_t count = 0;                 // at most kMaxGeneratedScenarios
   uint64_t seed = 1;
   std::vector<int> types;      // empty: all 14, spread evenly
   int jobs = 0;                // 0: all cores

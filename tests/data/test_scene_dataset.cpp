@@ -5,7 +5,9 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <tuple>
 
+#include "data/chunk_pipeline.h"
 #include "data/features.h"
 #include "data/grid_scenario.h"
 #include "data/loader.h"
@@ -284,4 +286,28 @@ TEST(ScenesFromScenarios, WritesEverySampledFrameInOrderForAnyThreadCount) {
   EXPECT_NE(error_of([&] { write_scenes_from_scenarios(scenarios, temp_path("never.h5"), bad); }).find("--every"), std::string::npos);
   EXPECT_FALSE(std::filesystem::exists(temp_path("never.h5")));
   std::filesystem::remove(scenarios);
+}
+
+// Bad writer options are refused before any file exists; an error on the compression threads is
+// carried to the caller (it used to terminate the process, leaving the temporary file behind).
+TEST(SceneWriter, BadOptionsAndCompressionErrorsAreReportedNotFatal) {
+  const std::string path = temp_path("bad_options.h5");
+  for (auto [chunk, deflate, what] : {std::tuple{64, 99, "deflate (the zlib level) must lie in [0, 9], got 99"},
+                                      std::tuple{0, 1, "chunk_samples must lie in [1, 65536], got 0"}}) {
+    SceneWriteOptions o;
+    o.chunk_samples = chunk, o.deflate = deflate;
+    const std::string e = error_of([&] { SceneDatasetWriter w(path, o); });
+    EXPECT_NE(e.find(path), std::string::npos) << e;
+    EXPECT_NE(e.find(what), std::string::npos) << e;
+  }
+  for (const auto& entry : std::filesystem::directory_iterator(std::filesystem::temp_directory_path()))
+    EXPECT_NE(entry.path().filename().string().rfind(std::filesystem::path(path).filename().string(), 0), 0u) << entry.path();
+
+  ChunkPipeline pipeline(2, 99);  // zlib refuses level 99 on the worker threads
+  const std::string e = error_of([&] {
+    for (int i = 0; i < 8; ++i) pipeline.submit(-1, {hsize_t(i)}, std::vector<uint8_t>(4096, 7), 4, cat("chunk ", i));
+    pipeline.finish();
+  });
+  EXPECT_NE(e.find("chunk 0: "), std::string::npos) << e;  // the first chunk's error, whatever thread met it
+  EXPECT_NE(e.find("deflate"), std::string::npos) << e;
 }

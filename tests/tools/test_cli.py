@@ -131,6 +131,12 @@ for cmd in (["simulate", "--planner", "idm", "--scenarios", "none.h5", "--jobs",
     expect_error(cmd, "--jobs: Value " + cmd[-1], "%s %s %s" % (cmd[0], cmd[-2], cmd[-1]))  # --threads is --jobs' alias
 expect_error(["train", "--config", "configs/train/tiny.json", "--out", os.path.join(TMP, "t"), "threads=100000"], "threads",
              "train with threads=100000")
+# Counts and levels out of range are refused before anything starts (a 20-digit count became 2^63 - 1
+# and started; --deflate 99 failed on a compression thread and aborted).
+expect_error(["generate", "--out", os.path.join(TMP, "g"), "--scenarios", "99999999999999999999"], "--scenarios",
+             "generate --scenarios with 20 digits")
+expect_error(["scenes", "--scenarios", "none.h5", "--out", os.path.join(TMP, "s.h5"), "--deflate", "99"], "--deflate",
+             "scenes --deflate 99")
 
 r = run("info", "--config", "configs/train/small.json", "model.hidden=64", "--json")
 ok = r.returncode == 0 and json.loads(r.stdout)["parameters"]["total"] > 0
