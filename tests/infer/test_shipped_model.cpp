@@ -105,6 +105,8 @@ TEST(ShippedModels, SlowEgoStateIsHiddenAtInferenceWhenTheModelSaysSo) {
   auto end_x = [](infer::TddmPlanner& p, const data::SceneSample& s) { return p.plan_sample(s).plan[79].x; };
   infer::TddmPlanner with_rule(dir.string()), without(src.string());
   EXPECT_EQ(end_x(with_rule, rolling), end_x(with_rule, standing));
-  EXPECT_GT(std::abs(end_x(without, rolling) - end_x(without, standing)), 1.0);
+  // Without the rule the speed moves the plan: by decimetres, far beyond rounding (0.84 m at 8 s for
+  // model RPCL, 1 m or more for the models before it).
+  EXPECT_GT(std::abs(end_x(without, rolling) - end_x(without, standing)), 0.5);
   fs::remove_all(dir);
 }
