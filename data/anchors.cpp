@@ -92,6 +92,8 @@ KMeansResult kmeans(const std::vector<float>& points, int64_t n, int64_t dim, co
   TDDM_CHECK(n >= opt.k, "kmeans: ", n, " samples for k = ", opt.k, " clusters");
   TDDM_CHECK(int64_t(points.size()) == n * dim, "kmeans: ", points.size(), " values for ", n, " x ", dim);
   TDDM_CHECK(opt.n_init >= 1, "kmeans: n_init must be >= 1, got ", opt.n_init);
+  TDDM_CHECK(opt.max_iter >= 1, "kmeans: --max-iter must be >= 1, got ", opt.max_iter);
+  TDDM_CHECK(std::isfinite(opt.tol) && opt.tol >= 0, "kmeans: tol must be a finite number >= 0, got ", opt.tol);
   KMeansResult best;
   for (int r = 0; r < opt.n_init; ++r) {
     const uint64_t seed = opt.n_init == 1 ? opt.seed : Rng::derive(opt.seed, uint64_t(r)).next_u64();

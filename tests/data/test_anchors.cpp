@@ -63,6 +63,15 @@ TEST(KMeans, MoreClustersThanDistinctPointsReseedsEmptyOnes) {
   const KMeansResult r = kmeans(x, 30, 2, o);
   for (auto s : r.sizes) EXPECT_GT(s, 0);
   EXPECT_THROW(kmeans(x, 30, 2, KMeansOptions{40}), Error);
+  // A negative iteration count used to pass and return the k-means++ seeds as if converged.
+  KMeansOptions none;
+  none.k = 3, none.max_iter = -5;
+  try {
+    kmeans(x, 30, 2, none);
+    FAIL() << "max_iter -5 accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--max-iter must be >= 1, got -5"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Anchors, SaveLoadAndNormalizeRoundTrip) {
