@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <memory>
+#include <set>
 #include <sstream>
+#include <vector>
 
 #include "util/error.h"
 
@@ -54,13 +57,42 @@ bool compatible(const json& value, const json& schema) {
   return false;
 }
 
+// A config's objects may not repeat a key (JSON parsers keep the last silently, so a typo-free
+// duplicate overrides without a word) nor nest deeper than kMaxConfigDepth (a hostile file 100 000
+// levels deep exhausted the stack).
+constexpr int kMaxConfigDepth = 64;
+
+json::parser_callback_t strict_keys_and_depth(const std::string& path) {
+  auto keys = std::make_shared<std::vector<std::set<std::string>>>();
+  return [path, keys](int depth, json::parse_event_t event, json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start:
+      case json::parse_event_t::array_start:
+        if (depth >= kMaxConfigDepth) fail(path, ": nested deeper than ", kMaxConfigDepth, " levels");
+        if (event == json::parse_event_t::object_start) keys->emplace_back();
+        break;
+      case json::parse_event_t::object_end:
+        keys->pop_back();
+        break;
+      case json::parse_event_t::key: {
+        const std::string k = parsed.get<std::string>();
+        if (!keys->back().insert(k).second) fail(path, ": key '", k, "' appears twice in one object");
+        break;
+      }
+      default:
+        break;
+    }
+    return true;
+  };
+}
+
 json load_rec(const std::string& path, int depth, const std::function<void(json&, const std::string&)>& per_file) {
   if (depth > 16) fail(path, ": include nesting deeper than 16 (a cycle?)");
   std::ifstream in(path);
   if (!in) fail(path, ": cannot open config file");
   json doc;
   try {
-    doc = json::parse(in, nullptr, true, /*ignore_comments=*/true);
+    doc = json::parse(in, strict_keys_and_depth(path), true, /*ignore_comments=*/true);
   } catch (const json::parse_error& e) {
     fail(path, ": invalid JSON: ", e.what());
   }

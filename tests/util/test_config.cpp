@@ -71,3 +71,23 @@ TEST(Config, MissingFileNamed) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/cfg.json"), std::string::npos);
   }
 }
+
+TEST(Config, RepeatedKeysAndDeepNestingAreRefusedNamingTheFile) {
+  // The same key in two different objects is fine; twice in one object is an error (JSON keeps the last).
+  const auto ok = write_tmp("twice_ok.json", R"({"a": {"x": 1}, "b": {"x": 2}})");
+  EXPECT_EQ(tddm::load_json_file(ok)["b"]["x"], 2);
+  const auto dup = write_tmp("twice.json", R"({"steps": 5, "optimizer": {"lr": 1e-3, "lr": 2e-3}})");
+  try {
+    tddm::load_json_file(dup);
+    FAIL() << "a repeated key was accepted";
+  } catch (const tddm::Error& e) {
+    EXPECT_NE(std::string(e.what()).find(dup + ": key 'lr' appears twice in one object"), std::string::npos) << e.what();
+  }
+  const auto deep = write_tmp("deep.json", std::string(100000, '[') + std::string(100000, ']'));
+  try {
+    tddm::load_json_file(deep);
+    FAIL() << "100 000 levels of nesting were accepted";
+  } catch (const tddm::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("nested deeper than 64 levels"), std::string::npos) << e.what();
+  }
+}
