@@ -41,7 +41,7 @@ std::vector<std::string> render_worst(const data::ScenarioFile& file, const std:
     const ScenarioMetrics m = evaluate_metrics(run.log, options.metrics);
     char prefix[32];
     std::snprintf(prefix, sizeof prefix, "%02d-", ++rank);
-    const std::string stem = cat(dir, "/", prefix, s.id);
+    const std::string stem = cat(dir, "/", prefix, safe_file_name(s.id));  // ids come from data files
     render_run(run.log, m, cat(title, ": ", s.id, " (", s.type, ")"), stem + ".svg");
     write_text_atomic(stem + ".csv", ego_states_csv(run.log));
     written.push_back(stem + ".svg");

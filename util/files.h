@@ -28,5 +28,9 @@ std::string read_text(const std::string& path);
 // Creates a directory (and parents); throws naming it on failure.
 void make_dirs(const std::string& path);
 bool file_exists(const std::string& path);
+// A name from data (a scenario id) made safe to join into a path: letters, digits, '.', '-' and '_'
+// kept, every other byte '_' (no '/', so it cannot leave the folder it is joined to), at most 100
+// bytes, never empty, never starting with '.' (so never "." or "..").
+std::string safe_file_name(const std::string& name);
 
 }  // namespace tddm

@@ -5,6 +5,7 @@
 
 #include "util/config.h"
 #include "util/error.h"
+#include "util/files.h"
 
 using tddm::json;
 
@@ -90,4 +91,15 @@ TEST(Config, RepeatedKeysAndDeepNestingAreRefusedNamingTheFile) {
   } catch (const tddm::Error& e) {
     EXPECT_NE(std::string(e.what()).find("nested deeper than 64 levels"), std::string::npos) << e.what();
   }
+}
+
+TEST(Files, SafeFileNameCannotLeaveItsFolder) {
+  EXPECT_EQ(tddm::safe_file_name("val14-0003_left.turn"), "val14-0003_left.turn");
+  EXPECT_EQ(tddm::safe_file_name("../../etc/passwd"), "_.._.._etc_passwd");
+  EXPECT_EQ(tddm::safe_file_name(".."), "_..");
+  EXPECT_EQ(tddm::safe_file_name(""), "_");
+  EXPECT_EQ(tddm::safe_file_name("a b\nc"), "a_b_c");
+  EXPECT_EQ(tddm::safe_file_name(std::string(300, 'x')).size(), 100u);
+  for (const std::string id : {"../x", "/abs", "a/../../b", "..", "."})
+    EXPECT_EQ(std::filesystem::path("out/" + tddm::safe_file_name(id)).lexically_normal().parent_path(), "out") << id;
 }
