@@ -9,6 +9,7 @@
 #include "data/loader.h"
 #include "data/scenario_io.h"
 #include "data/scene_dataset.h"
+#include "data/scenes_from_scenarios.h"
 #include "util/error.h"
 
 namespace tddm::bench {
@@ -91,14 +92,10 @@ int64_t write_grid_scene_dataset(int scenarios, const std::string& dir, const st
     }
     w.close();
   }
-  const data::ScenarioFile file(scen);
-  data::SceneDatasetWriter writer(out);
-  for (size_t i = 0; i < file.size(); ++i) {
-    const data::Scenario s = file.read(i);
-    for (int64_t f : data::sample_frames(s, 10)) writer.add(data::scene_from_log(s, f));
-  }
-  writer.close();
-  return writer.count();
+  data::ScenesFromScenariosOptions o;
+  o.every = 10;
+  o.progress = false;
+  return data::write_scenes_from_scenarios(scen, out, o).samples;
 }
 
 DataBench run_data_bench(const DataBenchOptions& o) {
