@@ -4,7 +4,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <functional>
 
 #include "bench/data.h"
 #include "bench/model.h"
@@ -16,24 +15,18 @@
 #include "data/scenario_io.h"
 #include "sim/baselines.h"
 #include "sim/simulator.h"
+#include "tests/error_of.h"
 #include "util/error.h"
 
 using namespace tddm;
 using namespace tddm::bench;
 
+using tddm::test::error_of;
+
 namespace {
 
 const std::string kTiny = std::string(TDDM_SOURCE_DIR) + "/configs/model/tiny.json";
 const TimingOptions kQuick{1, 0.0};  // one timed batch of one call: the tests count, they do not time
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 std::string temp_path(const std::string& name) {
   return (std::filesystem::temp_directory_path() / cat("tddm_test_bench_", ::getpid(), "_", name)).string();

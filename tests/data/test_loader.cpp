@@ -4,14 +4,16 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <functional>
 #include <set>
 
 #include "data/loader.h"
+#include "tests/error_of.h"
 #include "util/error.h"
 
 using namespace tddm;
 using namespace tddm::data;
+
+using tddm::test::error_of;
 
 namespace {
 
@@ -40,15 +42,6 @@ void write_file(const std::string& path, int64_t first, int64_t n, int64_t chunk
   SceneDatasetWriter w(path, o);
   for (int64_t i = first; i < first + n; ++i) w.add(numbered(i));
   w.close();
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 class LoaderTest : public ::testing::Test {

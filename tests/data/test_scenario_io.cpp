@@ -1,5 +1,4 @@
 #include <fstream>
-#include <functional>
 #include <gtest/gtest.h>
 #include <hdf5.h>
 
@@ -9,10 +8,13 @@
 #include "data/grid_scenario.h"
 #include "data/scenario_io.h"
 #include "data/snapshot.h"
+#include "tests/error_of.h"
 #include "util/error.h"
 
 using namespace tddm;
 using namespace tddm::data;
+
+using tddm::test::error_of;
 
 namespace {
 
@@ -120,15 +122,6 @@ struct RawEdit {
     H5Sclose(space);
   }
 };
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 class ScenarioIo : public ::testing::Test {
  protected:

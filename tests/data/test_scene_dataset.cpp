@@ -4,7 +4,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <functional>
 #include <tuple>
 
 #include "data/chunk_pipeline.h"
@@ -14,24 +13,18 @@
 #include "data/scenario_io.h"
 #include "data/scene_dataset.h"
 #include "data/scenes_from_scenarios.h"
+#include "tests/error_of.h"
 #include "util/error.h"
 
 using namespace tddm;
 using namespace tddm::data;
 
+using tddm::test::error_of;
+
 namespace {
 
 std::string temp_path(const std::string& name) {
   return (std::filesystem::temp_directory_path() / ("tddm_test_" + std::to_string(::getpid()) + "_" + name)).string();
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 void expect_equal(const SceneSample& a, const SceneSample& b) {

@@ -7,25 +7,19 @@
 
 #include "data/scene_dataset.h"
 #include "data/stats.h"
+#include "tests/error_of.h"
 #include "util/error.h"
 #include "util/files.h"
 
 using namespace tddm;
 using namespace tddm::data;
 
+using tddm::test::error_of;
+
 namespace {
 
 std::string temp_path(const std::string& name) {
   return (std::filesystem::temp_directory_path() / ("tddm_test_" + std::to_string(::getpid()) + "_" + name)).string();
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace

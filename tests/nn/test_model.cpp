@@ -9,6 +9,7 @@
 
 #include "nn/model.h"
 #include "nn/safetensors.h"
+#include "tests/error_of.h"
 #include "util/error.h"
 
 using namespace tddm;
@@ -96,12 +97,7 @@ struct SafetensorsFile {
 };
 
 std::string load_error(const std::string& path, ag::ParameterStore<float>& store) {
-  try {
-    load_safetensors(path, store);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
+  return test::error_of([&] { load_safetensors(path, store); });
 }
 
 }  // namespace

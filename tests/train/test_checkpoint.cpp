@@ -8,8 +8,8 @@
 #include <filesystem>
 
 #include "nn/model.h"
+#include "tests/error_of.h"
 #include "train/checkpoint.h"
-#include "util/error.h"
 
 using namespace tddm;
 
@@ -26,12 +26,7 @@ std::string load_error(const std::string& path) {
   std::vector<float> ema;
   train::AdamW adam;
   train::TrainState state;
-  try {
-    train::load_checkpoint(path, model, ema, adam, state);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
+  return test::error_of([&] { train::load_checkpoint(path, model, ema, adam, state); });
 }
 
 }  // namespace
