@@ -46,6 +46,31 @@ std::string prepare_anchors(const TrainConfig& c, const RunData& d, const fs::pa
 
 }  // namespace
 
+std::string derived_files_dir(const std::string& cache, const std::vector<std::string>& train) {
+  TDDM_CHECK(!train.empty(), "training config: no training files ('data.train')");
+  // FNV-1a over each file's absolute path and size: two training sets whose first files share a
+  // name (every converter writes scenes.h5) must not share statistics and anchors, and a file
+  // rewritten with other content at the same path gets fresh ones.
+  uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](const std::string& bytes) {
+    for (unsigned char ch : bytes) h = (h ^ ch) * 1099511628211ull;
+    h = (h ^ 0xff) * 1099511628211ull;  // separator, so ["ab", "c"] differs from ["a", "bc"]
+  };
+  for (const auto& f : train) {
+    std::error_code ec;
+    const fs::path abs = fs::absolute(f, ec);
+    mix(ec ? f : abs.lexically_normal().string());
+    const auto size = fs::file_size(f, ec);
+    mix(ec ? std::string("?") : std::to_string(size));
+  }
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", (unsigned long long)h);
+  const fs::path first(train[0]);
+  return (fs::path(cache) / cat(first.parent_path().filename().string(), "-", first.stem().string(), "-",
+                               std::string(hex, 8)))
+      .string();
+}
+
 RunData prepare_run_data(const TrainConfig& c) {
   RunData d;
   d.train = c.data.train;
@@ -55,7 +80,7 @@ RunData prepare_run_data(const TrainConfig& c) {
     d.val = {generated_scenes(c.data.cache, c.data.generate_val_scenarios, c.data.generate_val_seed)};
   // Statistics and anchors live beside generated scenes, or in the cache for the user's own files.
   const fs::path base = c.data.train.empty() ? fs::path(d.train[0]).parent_path()
-                                             : fs::path(c.data.cache) / fs::path(d.train[0]).stem();
+                                             : fs::path(derived_files_dir(c.data.cache, d.train));
   make_dirs(base.string());
   d.stats = c.data.stats;
   // Fine-tuning keeps the normalization and anchors the weights were trained with, unless given.
