@@ -9,6 +9,7 @@ add_executable(tddm
   cmd_export.cpp
   cmd_infer.cpp
   cmd_sim.cpp
+  cmd_metrics.cpp
   cmd_sweep.cpp
   cmd_world.cpp
 )

@@ -14,6 +14,7 @@ void add_infer_commands(CLI::App& app);   // cmd_infer.cpp: tddm plan, tddm eval
 void add_data_commands(CLI::App& app);  // cmd_data.cpp: tddm scenes, tddm stats, tddm schema
 
 void add_sim_commands(CLI::App& app);   // cmd_sim.cpp: tddm simulate, tddm split
+void add_metrics_commands(CLI::App& app);  // cmd_metrics.cpp: tddm metrics (nuplan-devkit fixtures)
 void add_sweep_commands(CLI::App& app);  // cmd_sweep.cpp: tddm sweep
 void add_world_commands(CLI::App& app);  // cmd_world.cpp: tddm generate, render, summarize, gallery
 

@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   tddm::cli::add_infer_commands(app);
   tddm::cli::add_data_commands(app);
   tddm::cli::add_sim_commands(app);
+  tddm::cli::add_metrics_commands(app);
   tddm::cli::add_sweep_commands(app);
   tddm::cli::add_world_commands(app);
   bound_thread_options(app);

@@ -9,6 +9,8 @@ add_library(tddm_sim STATIC
   metrics_map.cpp
   map_query.cpp
   metrics_motion.cpp
+  nuplan_fixture.cpp
+  nuplan_fixture_metrics.cpp
   route.cpp
   agents.cpp
   simulator.cpp
