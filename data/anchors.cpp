@@ -88,7 +88,7 @@ KMeansResult kmeans_once(const std::vector<float>& points, int64_t n, int64_t di
 }  // namespace
 
 KMeansResult kmeans(const std::vector<float>& points, int64_t n, int64_t dim, const KMeansOptions& opt) {
-  TDDM_CHECK(opt.k >= 1, "kmeans: k must be >= 1, got ", opt.k);
+  TDDM_CHECK(opt.k >= 1 && opt.k <= kMaxAnchors, "kmeans: k must lie in [1, ", kMaxAnchors, "], got ", opt.k);
   TDDM_CHECK(n >= opt.k, "kmeans: ", n, " samples for k = ", opt.k, " clusters");
   TDDM_CHECK(int64_t(points.size()) == n * dim, "kmeans: ", points.size(), " values for ", n, " x ", dim);
   TDDM_CHECK(opt.n_init >= 1, "kmeans: n_init must be >= 1, got ", opt.n_init);
@@ -267,10 +267,13 @@ Anchors Anchors::load(const std::string& path) {
   h5::File f = h5::File::open_read(path);
   const h5::Location root = f.root();
   Anchors a;
-  h5::Dims dims;
-  a.metres = h5::read<float>(root, "anchors", &dims);
+  // The shape is checked before the read: a header declaring 10^7 anchors must not allocate them.
+  const h5::Dims dims = h5::shape(root, "anchors");
   TDDM_CHECK(dims.size() == 3 && dims[1] == hsize_t(kFuture) && dims[2] == 4, path, ": dataset 'anchors' must be [K, ",
              kFuture, ", 4]");
+  TDDM_CHECK(dims[0] >= 1 && dims[0] <= hsize_t(kMaxAnchors), path, ": dataset 'anchors' holds ", dims[0],
+             " anchors, outside [1, ", kMaxAnchors, "]");
+  a.metres = h5::read<float>(root, "anchors");
   a.k = int(dims[0]);
   a.sizes = h5::read<int64_t>(root, "sizes");
   TDDM_CHECK(int(a.sizes.size()) == a.k, path, ": dataset 'sizes' has ", a.sizes.size(), " entries for ", a.k, " anchors");

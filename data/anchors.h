@@ -15,6 +15,9 @@
 
 namespace tddm::data {
 
+// The most anchors a model or an anchors file may hold (the model config's bound on decoder.anchors).
+inline constexpr int kMaxAnchors = 4096;
+
 struct KMeansOptions {
   int k = 20;
   uint64_t seed = 0;

@@ -1,9 +1,18 @@
 #include "nn/model.h"
 
+#include "util/error.h"
+#include "util/memory.h"
+
 namespace tddm::nn {
 
 TddmModel::TddmModel(const ModelConfig& cfg)
     : cfg_(cfg), encoder_(reg_, "encoder", cfg_), route_(reg_, "route_encoder", cfg_), decoder_(reg_, "decoder", cfg_) {
+  // Checked before finalize() allocates weights and gradients: a config far too wide must name its
+  // sizes, not end in bad_alloc.
+  const double bytes = double(reg_.count()) * 2 * sizeof(float), limit = physical_memory_bytes();
+  TDDM_CHECK(bytes <= limit, "model config: ", reg_.count(), " parameters (hidden ", cfg.hidden, ", decoder.depth ",
+             cfg.decoder.depth, ", decoder.mlp_ratio ", cfg.decoder.mlp_ratio, ") need ", bytes / 1e9,
+             " GB for weights and gradients, more than this machine's ", limit / 1e9, " GB of memory");
   reg_.finalize();
   reg_.initialize(0);
 }

@@ -5,6 +5,7 @@
 #include <type_traits>
 
 #include "util/error.h"
+#include "util/memory.h"
 
 namespace tddm::h5 {
 
@@ -125,6 +126,21 @@ size_t count(const Dims& dims) {
   return n;
 }
 
+// The element count of a dataset about to be read whole, refused when its declared shape would not
+// fit in memory: a corrupt or hostile header must give an error naming the dataset, not bad_alloc.
+size_t checked_count(const Location& loc, const std::string& name, const Dims& dims, double bytes_per_element) {
+  double n = 1;
+  for (auto d : dims) n *= double(d);
+  const double bytes = n * bytes_per_element, limit = physical_memory_bytes();
+  if (bytes > limit) {
+    std::string shape;
+    for (size_t i = 0; i < dims.size(); ++i) shape += cat(i ? ", " : "", dims[i]);
+    fail(loc.where(name), ": declares shape [", shape, "] (", bytes / 1e9, " GB), more than this machine's ",
+         limit / 1e9, " GB of memory (corrupt header?)");
+  }
+  return size_t(n);
+}
+
 // Checks that the stored element class is compatible with T (floats into floats, integers into integers).
 template <class T>
 void check_class(const Location& loc, const std::string& name, hid_t ds) {
@@ -192,7 +208,7 @@ std::vector<T> read(const Location& loc, const std::string& name, Dims* dims_out
   Handle ds = open_dataset(loc, name);
   check_class<T>(loc, name, ds.id());
   Dims dims = dataset_dims(loc, name, ds.id());
-  std::vector<T> out(count(dims));
+  std::vector<T> out(checked_count(loc, name, dims, sizeof(T)));
   if (!out.empty() && H5Dread(ds.id(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
     fail(loc.where(name), ": read failed (corrupt or truncated data)");
   if (dims_out) *dims_out = dims;
@@ -204,7 +220,9 @@ std::vector<std::string> read_strings(const Location& loc, const std::string& na
   Handle ftype(H5Dget_type(ds.id()), Handle::Kind::Datatype);
   if (H5Tget_class(ftype.id()) != H5T_STRING) fail(loc.where(name), ": expected strings, found ", dtype_name(loc, name));
   Dims dims = dataset_dims(loc, name, ds.id());
-  const size_t n = count(dims);
+  // Each string costs its std::string, its pointer and (fixed width) its bytes before any is filled.
+  const double width = H5Tis_variable_str(ftype.id()) > 0 ? 0.0 : double(H5Tget_size(ftype.id()));
+  const size_t n = checked_count(loc, name, dims, double(sizeof(std::string) + sizeof(char*)) + width);
   std::vector<std::string> out(n);
   if (n == 0) return out;
   if (H5Tis_variable_str(ftype.id()) > 0) {
@@ -212,11 +230,13 @@ std::vector<std::string> read_strings(const Location& loc, const std::string& na
     H5Tset_size(mtype.id(), H5T_VARIABLE);
     H5Tset_cset(mtype.id(), H5Tget_cset(ftype.id()));
     std::vector<char*> ptrs(n, nullptr);
-    if (H5Dread(ds.id(), mtype.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()) < 0)
-      fail(loc.where(name), ": read failed");
-    for (size_t i = 0; i < n; ++i) out[i] = ptrs[i] ? ptrs[i] : "";
+    const bool ok = H5Dread(ds.id(), mtype.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()) >= 0;
+    if (ok)
+      for (size_t i = 0; i < n; ++i) out[i] = ptrs[i] ? ptrs[i] : "";
+    // Reclaimed on failure too: a read that fails half-way has allocated the strings before it.
     Handle space(H5Dget_space(ds.id()), Handle::Kind::Dataspace);
     H5Dvlen_reclaim(mtype.id(), space.id(), H5P_DEFAULT, ptrs.data());
+    if (!ok) fail(loc.where(name), ": read failed (corrupt or truncated data)");
   } else {
     const size_t width = H5Tget_size(ftype.id());
     std::vector<char> buf(n * width);

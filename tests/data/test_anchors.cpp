@@ -4,10 +4,15 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
+
+#include <hdf5.h>
 
 #include "data/anchors.h"
 #include "util/error.h"
+#include "util/h5.h"
 #include "util/rng.h"
+#include "tests/error_of.h"
 
 using namespace tddm;
 using namespace tddm::data;
@@ -96,4 +101,37 @@ TEST(Anchors, SaveLoadAndNormalizeRoundTrip) {
   EXPECT_NEAR(n[0], (0.5 - 10) / 20, 1e-6);
   EXPECT_NEAR(n[4 * 80 + 4 * 10 + 1], 0.02 * 10 / 20, 1e-6);
   EXPECT_NEAR(n[2], 1.0, 1e-6);
+}
+
+namespace {
+
+// A file whose dataset declares `dims` but stores nothing (chunked, never written): what a corrupt or
+// hostile header looks like to a reader, at no disk cost.
+std::string file_declaring(const std::string& name, const std::vector<hsize_t>& dims) {
+  const auto path = (std::filesystem::temp_directory_path() / ("tddm_declared_" + name + ".h5")).string();
+  const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  const hid_t space = H5Screate_simple(int(dims.size()), dims.data(), nullptr);
+  const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+  std::vector<hsize_t> chunk(dims.size(), 1);
+  H5Pset_chunk(dcpl, int(chunk.size()), chunk.data());
+  H5Dclose(H5Dcreate2(f, name.c_str(), H5T_NATIVE_FLOAT, space, H5P_DEFAULT, dcpl, H5P_DEFAULT));
+  H5Pclose(dcpl), H5Sclose(space), H5Fclose(f);
+  return path;
+}
+
+}  // namespace
+
+TEST(Anchors, FileDeclaringMillionsOfAnchorsIsRefusedBeforeReading) {
+  // Issue 20: 10^7 anchors ended in std::bad_alloc.
+  const std::string path = file_declaring("anchors", {10000000, 80, 4});
+  const std::string e = test::error_of([&] { Anchors::load(path); });
+  EXPECT_NE(e.find(path + ": dataset 'anchors' holds 10000000 anchors, outside [1, 4096]"), std::string::npos) << e;
+}
+
+TEST(H5Read, ShapeBeyondMemoryIsANamedError) {
+  // Any whole-dataset read: the declared size is checked against this machine's memory first.
+  const std::string path = file_declaring("values", {1000000, 1000000});
+  h5::File f = h5::File::open_read(path);
+  const std::string e = test::error_of([&] { h5::read<float>(f.root(), "values"); });
+  EXPECT_NE(e.find("'values': declares shape [1000000, 1000000] (4000 GB), more than this machine's"), std::string::npos) << e;
 }

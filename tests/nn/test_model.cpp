@@ -46,6 +46,21 @@ TEST(Model, ConfigErrorsNameTheKey) {
   expect_error({{"encoder", {{"max_agents", 40}}}}, "key 'encoder.max_agents' must lie in [1, 32], got 40");  // the scene tensors' cap
 }
 
+TEST(Model, SizesBeyondMemoryAreNamedErrorsNotBadAlloc) {
+  // Issue 20: hidden=1e7 ended in "std::bad_alloc". Each width key has a documented bound...
+  EXPECT_NE(test::error_of([] { ModelConfig::from_json({{"hidden", 10000000}}, "m.json"); })
+                .find("key 'hidden' must lie in [1, 16384], got 10000000"),
+            std::string::npos);
+  EXPECT_NE(test::error_of([] { ModelConfig::from_json({{"decoder", {{"anchors", 10000000}}}}, "m.json"); })
+                .find("decoder.anchors"),
+            std::string::npos);
+  // ... and a model inside every bound that still cannot fit is refused before its weights exist.
+  const ModelConfig huge = ModelConfig::from_json({{"hidden", 16384}, {"heads", 16}, {"decoder", {{"depth", 256}}}}, "m.json");
+  const std::string e = test::error_of([&] { TddmModel m(huge); });
+  EXPECT_NE(e.find("parameters (hidden 16384, decoder.depth 256"), std::string::npos) << e;
+  EXPECT_NE(e.find("GB of memory"), std::string::npos) << e;
+}
+
 TEST(Model, SafetensorsRoundTripAndMismatchNamed) {
   ModelConfig cfg;
   cfg.hidden = 16, cfg.heads = 2, cfg.encoder.fusion_depth = 1, cfg.decoder.depth = 1;
