@@ -55,6 +55,17 @@ def text_of(value):
     return str(a.item() if a.shape == () else a.reshape(-1)[0])
 
 
+def npy_shape(npz, name):
+    """The shape an .npz member's header declares, read without reading its data."""
+    with npz.zip.open(name + ".npy") as member:
+        version = np.lib.format.read_magic(member)
+        if version == (1, 0):
+            shape, _, _ = np.lib.format.read_array_header_1_0(member)
+        else:
+            shape, _, _ = np.lib.format.read_array_header_2_0(member)
+    return shape
+
+
 def read_sample(path):
     """The keys of one .npz as float32 / uint8 arrays, checked; plus its scenario id."""
     try:
@@ -72,6 +83,9 @@ def read_sample(path):
                     continue
                 raise ConvertError(f"{path}: key '{name}' missing")
             try:
+                declared = npy_shape(npz, name)
+                if declared != shape:  # checked before the read: a header may declare 10^11 rows
+                    raise ConvertError(f"{path}: key '{name}' has shape {declared}, expected {shape}")
                 a = npz[name]
             except ValueError as e:  # object arrays need pickle, which is refused
                 raise ConvertError(f"{path}: key '{name}' is not plain numeric data ({e})")
@@ -175,6 +189,11 @@ def main(argv=None):
         print(f"wrote {n} samples to {args.out}")
     except (ConvertError, OSError) as e:
         print(f"convert_npz.py: error: {e}", file=sys.stderr)
+        return 1
+    except Exception as e:  # a case the checks above missed: still one line (TDDM_TRACEBACK=1 shows where)
+        if os.environ.get("TDDM_TRACEBACK"):
+            raise
+        print(f"convert_npz.py: error: {args.inp}: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
     return 0
 

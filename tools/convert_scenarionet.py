@@ -54,7 +54,28 @@ class ConvertError(Exception):
 
 # ---- reading pickles safely ----
 
-class _NumpyOnlyUnpickler(pickle.Unpickler):
+def _check_array_state(state):
+    """An ndarray's pickled state, checked before numpy allocates it: plain numbers or booleans only
+    (ScenarioNet holds no object arrays, whose declared shape numpy would fill before any check), and
+    raw data of exactly the declared size."""
+    if not isinstance(state, tuple) or len(state) not in (4, 5):
+        raise pickle.UnpicklingError("an ndarray with a malformed state")
+    shape, dtype, data = state[-4], state[-3], state[-1]
+    if not isinstance(shape, tuple) or not all(isinstance(d, int) and d >= 0 for d in shape):
+        raise pickle.UnpicklingError(f"an ndarray with shape {shape!r}")
+    if not isinstance(dtype, np.dtype) or dtype.hasobject or dtype.kind not in "biuf":
+        raise pickle.UnpicklingError(f"refuses ndarray of dtype {dtype} (numbers and booleans only)")
+    count = 1
+    for d in shape:
+        count *= d
+    if not isinstance(data, (bytes, bytearray)) or len(data) != count * dtype.itemsize:
+        size = len(data) if isinstance(data, (bytes, bytearray)) else type(data).__name__
+        raise pickle.UnpicklingError(f"an ndarray declaring shape {shape} of {dtype} with {size} bytes of data")
+
+
+class _NumpyOnlyUnpickler(pickle._Unpickler):
+    """The pure-Python unpickler, so that an array's state can be checked in BUILD before numpy's
+    __setstate__ sees it; classes outside the allow-list are refused by name."""
     ALLOWED = {
         ("numpy.core.multiarray", "_reconstruct"), ("numpy._core.multiarray", "_reconstruct"),
         ("numpy.core.multiarray", "scalar"), ("numpy._core.multiarray", "scalar"),
@@ -67,13 +88,21 @@ class _NumpyOnlyUnpickler(pickle.Unpickler):
             raise pickle.UnpicklingError(f"refuses to load {module}.{name}")
         return super().find_class(module, name)
 
+    def load_build(self):
+        if isinstance(self.stack[-2], np.ndarray):
+            _check_array_state(self.stack[-1])
+        super().load_build()
+
+    dispatch = dict(pickle._Unpickler.dispatch)
+    dispatch[pickle.BUILD[0]] = load_build
+
 
 def load_scene(path):
     try:
         with open(path, "rb") as f:
             scene = _NumpyOnlyUnpickler(f).load()
     except Exception as e:  # truncated, not a pickle, or a pickle of something else
-        raise ConvertError(f"{path}: not a ScenarioNet scene pickle ({e})")
+        raise ConvertError(f"{path}: not a ScenarioNet scene pickle ({e or type(e).__name__})")
     if not isinstance(scene, dict):
         raise ConvertError(f"{path}: not a ScenarioNet scene (top level is {type(scene).__name__}, not a dict)")
     for key in ("id", "length", "metadata", "tracks", "map_features", "dynamic_map_states"):
@@ -374,6 +403,8 @@ def convert_scene(path):
     ego, geo = convert_ego(path, scene, sdc, T, dataset)
     track_ids, track_types, track_states = convert_tracks(path, scene, sdc, T)
     lanes, key_to_id = convert_lanes(path, scene, dataset)
+    if not lanes:
+        raise ConvertError(f"{path}: key 'map_features' holds no lanes (LANE_* features): the route and the lane tensors need them")
     light_ids, light_states, stops = convert_lights_and_stops(path, scene, lanes, key_to_id, T)
     crosswalks = [dedupe(array(path, f, "polygon", f"map_features/{k}", cols=2)[:, :2])
                   for k, f in sorted(scene["map_features"].items()) if isinstance(f, dict) and f.get("type") == "CROSSWALK"]
@@ -528,11 +559,13 @@ def main(argv=None):
                 lines = [l for l in run.stderr.strip().splitlines() if l.strip()]
                 raise ConvertError(lines[-1] if lines else f"{tddm} scenes failed with exit code {run.returncode}")
             print(run.stdout.strip())
-    except ConvertError as e:
+    except (ConvertError, OSError) as e:
         print(f"convert_scenarionet.py: error: {e}", file=sys.stderr)
         return 1
-    except OSError as e:
-        print(f"convert_scenarionet.py: error: {e}", file=sys.stderr)
+    except Exception as e:  # a case the checks above missed: still one line (TDDM_TRACEBACK=1 shows where)
+        if os.environ.get("TDDM_TRACEBACK"):
+            raise
+        print(f"convert_scenarionet.py: error: {args.inp}: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
     return 0
 

@@ -9,11 +9,13 @@ the key, leaving no output.
 """
 import argparse
 import glob
+import io
 import json
 import os
 import subprocess
 import sys
 import tempfile
+import zipfile
 
 try:
     import h5py
@@ -114,7 +116,7 @@ def bad_files():
 
     def pickled(path):
         s = sample(rng, 0, True)
-        s["static_objects"] = np.array([{"a": 1}] * 5, dtype=object)
+        s["static_objects"] = np.full((5, 10), {"a": 1}, dtype=object)  # the right shape, but objects
         np.savez(path, **s)
 
     def bad_flag(path):
@@ -122,7 +124,19 @@ def bad_files():
         s["lanes_has_speed_limit"] = np.full((70, 1), 2, dtype=np.int64)
         np.savez(path, **s)
 
-    cases = [(missing, "key 'lanes' missing"), (wrong_shape, "key 'route_lanes' has shape (25, 20, 11)"),
+    def huge_header(path):
+        # The 'lanes' member's header declares 10^11 rows and holds no data: refused before the read.
+        s = sample(rng, 0, True)
+        del s["lanes"]
+        np.savez(path, **s)
+        header = io.BytesIO()
+        np.lib.format.write_array_header_1_0(header, {"descr": "<f4", "fortran_order": False,
+                                                      "shape": (10**11, 20, 12)})
+        with zipfile.ZipFile(path, "a") as z:
+            z.writestr("lanes.npy", header.getvalue())  # the writer puts the magic string first
+
+    cases = [(huge_header, "key 'lanes' has shape (100000000000, 20, 12), expected (70, 20, 12)"),
+             (missing, "key 'lanes' missing"), (wrong_shape, "key 'route_lanes' has shape (25, 20, 11)"),
              (nan, "key 'neighbor_agents_past' has NaN or Inf"), (not_zip, "not a valid .npz file"),
              (pickled, "key 'static_objects' is not plain numeric data"), (bad_flag, "key 'lanes_has_speed_limit' must hold booleans")]
     for make, expected in cases:

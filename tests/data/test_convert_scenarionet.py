@@ -195,8 +195,28 @@ def bad_input(tddm):
         def __reduce__(self):
             return (os.system, ("echo should-never-run",))
 
+    def declared_array(shape, dtype, data):
+        # An ndarray's pickle as numpy writes it, with a state that declares `shape`.
+        class Declared:
+            def __reduce__(self):
+                return (np.ndarray.__reduce__(np.zeros(1))[0], (np.ndarray, (0,), b"b"),
+                        (1, shape, np.dtype(dtype), False, data))
+        return Declared()
+
+    T = 200
+    ego = {"type": "VEHICLE", "state": {"position": np.zeros((T, 3)), "heading": np.zeros(T),
+                                        "velocity": np.ones((T, 2)), "length": np.full((T, 1), 4.5),
+                                        "width": np.full((T, 1), 1.9), "valid": np.ones(T, bool)}}
     cases = {
         "list.pkl": (pickle.dumps([1, 2, 3]), "top level is list"),
+        # 10^11 float64 declared, 8 bytes given: refused before numpy allocates 800 GB
+        "huge_array.pkl": (pickle.dumps({"id": declared_array((10**11,), "float64", b"\0" * 8)}),
+                           "declaring shape (100000000000,) of float64 with 8 bytes"),
+        # object arrays: numpy would fill the declared shape with None before any check
+        "object_array.pkl": (pickle.dumps({"id": declared_array((10**9,), "O", [])}), "refuses ndarray of dtype object"),
+        "empty_map.pkl": (pickle.dumps({"id": "x", "length": T, "metadata": {"dataset": "nuscenes", "sdc_id": "ego"},
+                                        "tracks": {"ego": ego}, "map_features": {}, "dynamic_map_states": {}}),
+                          "key 'map_features' holds no lanes"),
         "evil.pkl": (pickle.dumps({"id": Evil()}), "refuses to load"),
         "truncated.pkl": (pickle.dumps({"id": "x", "length": 3, "tracks": {}})[:-5], "not a ScenarioNet scene pickle"),
         "no_tracks.pkl": (pickle.dumps({"id": "x", "length": 200, "metadata": {}, "map_features": {},
