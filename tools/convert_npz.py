@@ -114,6 +114,14 @@ def read_sample(path):
     return sample, sample_id
 
 
+def fixed_strings(values):
+    """Values as fixed-length, null-padded UTF-8 (what the C++ writer stores: no global heap)."""
+    encoded = [str(v).encode("utf-8") for v in values]
+    width = max([1] + [len(e) for e in encoded])
+    text = h5py.string_dtype("utf-8", width)
+    return np.array(encoded, dtype=text), text
+
+
 class Writer:
     """Appends samples a chunk at a time to resizable, compressed datasets."""
 
@@ -158,9 +166,9 @@ def convert(inp, out, scenario_type, chunk):
             for path in tqdm(files, desc="npz", unit="sample", file=sys.stderr, disable=None):
                 w.add(*read_sample(path))
             w.flush()
-            text = h5py.string_dtype("utf-8")
-            f.create_dataset("scenario_id", data=np.array(w.ids, dtype=object), dtype=text)
-            f.create_dataset("scenario_type", data=np.array([scenario_type] * w.count, dtype=object), dtype=text)
+            for key, values in (("scenario_id", w.ids), ("scenario_type", [scenario_type] * w.count)):
+                data, text = fixed_strings(values)
+                f.create_dataset(key, data=data, dtype=text)
             f.create_dataset("frame_index", data=np.zeros(w.count, np.int64), chunks=(min(4096, w.count),),
                              compression="gzip", compression_opts=1, shuffle=True)
             f.attrs["format"] = np.bytes_("tddm.scenes")

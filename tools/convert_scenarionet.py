@@ -416,6 +416,14 @@ def convert_scene(path):
 
 # ---- writing the scenario file (docs/scenario-format.md; data/scenario_layout.h is the C++ twin) ----
 
+def fixed_strings(values):
+    """Values as fixed-length, null-padded UTF-8 (what the C++ writer stores: no global heap)."""
+    encoded = [str(v).encode("utf-8") for v in values]
+    width = max([1] + [len(e) for e in encoded])
+    text = h5py.string_dtype("utf-8", width)
+    return np.array(encoded, dtype=text), text
+
+
 POOLS = [  # name, [(dataset, dtype, row shape[, compressed])], chunk rows
     ("lanes", [("ids", np.int64, (5,)), ("speed_limit", np.float64, ()), ("flags", np.uint8, (2,)),
                ("counts", np.int64, (5,))], 1024),
@@ -496,9 +504,9 @@ def write_scenarios(path, scenarios):
                     create(g, col, np.concatenate(parts) if parts else np.zeros((0,) + shape, dtype), chunk,
                            compressed[0] if compressed else True)
             sc = f.create_group("scenarios")
-            text = h5py.string_dtype("utf-8")
             for key in ("id", "type", "map_name"):
-                sc.create_dataset(key, data=np.array([s[key] for s in scenarios], dtype=object), dtype=text)
+                data, text = fixed_strings([s[key] for s in scenarios])
+                sc.create_dataset(key, data=data, dtype=text)
             sc.create_dataset("frames", data=np.array([(s["num_frames"], s["sim_start_frame"], s["sim_num_steps"])
                                                        for s in scenarios], dtype=np.int64).reshape(-1, 3))
             sc.create_dataset("dt", data=np.full(len(scenarios), DT))

@@ -1,5 +1,6 @@
 #include "util/h5.h"
 
+#include <algorithm>
 #include <cstring>
 #include <mutex>
 #include <type_traits>
@@ -172,17 +173,22 @@ void write(const Location& loc, const std::string& name, const T* data, const Di
 }
 
 void write_strings(const Location& loc, const std::string& name, const std::vector<std::string>& values) {
+  // Fixed-length, null-padded UTF-8: variable-length strings live in HDF5's global heap, whose reader
+  // segfaults on a corrupt file (issue 20); a fixed-width dataset is plain bytes like any other.
+  size_t width = 1;
+  for (const auto& v : values) width = std::max(width, v.size());
   Handle type(H5Tcopy(H5T_C_S1), Handle::Kind::Datatype);
-  H5Tset_size(type.id(), H5T_VARIABLE);
+  H5Tset_size(type.id(), width);
+  H5Tset_strpad(type.id(), H5T_STR_NULLPAD);
   H5Tset_cset(type.id(), H5T_CSET_UTF8);
   Dims dims{values.size()};
   Handle space(H5Screate_simple(1, dims.data(), nullptr), Handle::Kind::Dataspace);
   hid_t id = H5Dcreate2(loc.id(), name.c_str(), type.id(), space.id(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   if (id < 0) fail(loc.where(name), ": cannot create string dataset");
   Handle ds(id, Handle::Kind::Dataset);
-  std::vector<const char*> ptrs;
-  for (auto& v : values) ptrs.push_back(v.c_str());
-  if (!values.empty() && H5Dwrite(ds.id(), type.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()) < 0)
+  std::vector<char> buf(values.size() * width, '\0');
+  for (size_t i = 0; i < values.size(); ++i) std::memcpy(buf.data() + i * width, values[i].data(), values[i].size());
+  if (!values.empty() && H5Dwrite(ds.id(), type.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
     fail(loc.where(name), ": write failed");
 }
 

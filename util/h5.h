@@ -106,6 +106,8 @@ std::string dtype_name(const Location& loc, const std::string& name);
 // Reads a whole dataset, converting to T; checks the stored class matches (float vs integer).
 template <class T>
 std::vector<T> read(const Location& loc, const std::string& name, Dims* dims_out = nullptr);
+// Strings: written fixed-length (null-padded UTF-8); read fixed- or variable-length (files of earlier
+// versions and of other tools).
 std::vector<std::string> read_strings(const Location& loc, const std::string& name);
 
 // Reads rows [row0, row0 + nrows) along axis 0 into out (which must hold nrows * row size).

@@ -135,3 +135,31 @@ TEST(H5Read, ShapeBeyondMemoryIsANamedError) {
   const std::string e = test::error_of([&] { h5::read<float>(f.root(), "values"); });
   EXPECT_NE(e.find("'values': declares shape [1000000, 1000000] (4000 GB), more than this machine's"), std::string::npos) << e;
 }
+
+TEST(H5Strings, WrittenFixedLengthAndReadBackEitherWay) {
+  // Issue 20: variable-length strings live in HDF5's global heap, whose reader crashed on a
+  // bit-flipped file; ours are written fixed-length, and files with variable-length strings still read.
+  const auto path = (std::filesystem::temp_directory_path() / "tddm_strings_test.h5").string();
+  const std::vector<std::string> values = {"nuscenes-scene-0061", "", "stra\xc3\x9f" "e", "x"};
+  {
+    h5::File f = h5::File::create(path);
+    h5::write_strings(f.root(), "fixed", values);
+    const hid_t type = H5Tcopy(H5T_C_S1);
+    H5Tset_size(type, H5T_VARIABLE);
+    const hsize_t n = values.size();
+    const hid_t space = H5Screate_simple(1, &n, nullptr);
+    const hid_t ds = H5Dcreate2(f.root().id(), "variable", type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    std::vector<const char*> ptrs;
+    for (const auto& v : values) ptrs.push_back(v.c_str());
+    H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data());
+    H5Dclose(ds), H5Sclose(space), H5Tclose(type);
+  }
+  h5::File f = h5::File::open_read(path);
+  EXPECT_EQ(h5::read_strings(f.root(), "fixed"), values);
+  EXPECT_EQ(h5::read_strings(f.root(), "variable"), values);
+  const hid_t ds = H5Dopen2(f.root().id(), "fixed", H5P_DEFAULT);
+  const hid_t type = H5Dget_type(ds);
+  EXPECT_EQ(H5Tis_variable_str(type), 0);
+  EXPECT_EQ(H5Tget_size(type), values[0].size());
+  H5Tclose(type), H5Dclose(ds);
+}
