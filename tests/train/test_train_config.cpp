@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "data/batch.h"
 #include "train/config.h"
@@ -274,4 +275,19 @@ TEST(Objective, ChannelWeightsScaleOneChannelOnly) {
       EXPECT_NE(std::string(e.what()).find("loss.channel_weights"), std::string::npos) << e.what();
     }
   }
+}
+
+TEST(TrainConfig, EveryCommittedRecipeLoads) {
+  // A renamed or removed key must not leave a committed recipe that no longer parses.
+  int loaded = 0;
+  for (const auto& e : std::filesystem::directory_iterator(kRoot + "/configs/train")) {
+    if (e.path().extension() != ".json") continue;
+    EXPECT_NO_THROW(load_train_config(e.path().string(), {})) << e.path();
+    ++loaded;
+  }
+  EXPECT_GE(loaded, 10);
+  // The 120-minute recipe (issue 13) trains from scratch with a fixed step count.
+  const TrainConfig world = load_train_config(kRoot + "/configs/train/world.json", {});
+  EXPECT_TRUE(world.init.empty());
+  EXPECT_EQ(world.steps, 12000);
 }
