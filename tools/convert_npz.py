@@ -23,6 +23,8 @@ import zipfile
 
 import numpy as np
 
+from h5_text import fixed_strings
+
 try:
     import h5py
 except ImportError:
@@ -112,14 +114,6 @@ def read_sample(path):
         else:
             sample_id = os.path.splitext(os.path.basename(path))[0]
     return sample, sample_id
-
-
-def fixed_strings(values):
-    """Values as fixed-length, null-padded UTF-8 (what the C++ writer stores: no global heap)."""
-    encoded = [str(v).encode("utf-8") for v in values]
-    width = max([1] + [len(e) for e in encoded])
-    text = h5py.string_dtype("utf-8", width)
-    return np.array(encoded, dtype=text), text
 
 
 class Writer:

@@ -36,6 +36,8 @@ import sys
 
 import numpy as np
 
+from h5_text import fixed_strings
+
 try:
     import h5py
 except ImportError:  # the CLI reports it as one line
@@ -415,14 +417,6 @@ def convert_scene(path):
 
 
 # ---- writing the scenario file (docs/scenario-format.md; data/scenario_layout.h is the C++ twin) ----
-
-def fixed_strings(values):
-    """Values as fixed-length, null-padded UTF-8 (what the C++ writer stores: no global heap)."""
-    encoded = [str(v).encode("utf-8") for v in values]
-    width = max([1] + [len(e) for e in encoded])
-    text = h5py.string_dtype("utf-8", width)
-    return np.array(encoded, dtype=text), text
-
 
 POOLS = [  # name, [(dataset, dtype, row shape[, compressed])], chunk rows
     ("lanes", [("ids", np.int64, (5,)), ("speed_limit", np.float64, ()), ("flags", np.uint8, (2,)),

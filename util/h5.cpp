@@ -226,12 +226,13 @@ std::vector<std::string> read_strings(const Location& loc, const std::string& na
   Handle ftype(H5Dget_type(ds.id()), Handle::Kind::Datatype);
   if (H5Tget_class(ftype.id()) != H5T_STRING) fail(loc.where(name), ": expected strings, found ", dtype_name(loc, name));
   Dims dims = dataset_dims(loc, name, ds.id());
+  const bool variable = H5Tis_variable_str(ftype.id()) > 0;
+  const size_t width = variable ? 0 : H5Tget_size(ftype.id());
   // Each string costs its std::string, its pointer and (fixed width) its bytes before any is filled.
-  const double width = H5Tis_variable_str(ftype.id()) > 0 ? 0.0 : double(H5Tget_size(ftype.id()));
-  const size_t n = checked_count(loc, name, dims, double(sizeof(std::string) + sizeof(char*)) + width);
+  const size_t n = checked_count(loc, name, dims, double(sizeof(std::string) + sizeof(char*) + width));
   std::vector<std::string> out(n);
   if (n == 0) return out;
-  if (H5Tis_variable_str(ftype.id()) > 0) {
+  if (variable) {
     Handle mtype(H5Tcopy(H5T_C_S1), Handle::Kind::Datatype);
     H5Tset_size(mtype.id(), H5T_VARIABLE);
     H5Tset_cset(mtype.id(), H5Tget_cset(ftype.id()));
@@ -244,7 +245,6 @@ std::vector<std::string> read_strings(const Location& loc, const std::string& na
     H5Dvlen_reclaim(mtype.id(), space.id(), H5P_DEFAULT, ptrs.data());
     if (!ok) fail(loc.where(name), ": read failed (corrupt or truncated data)");
   } else {
-    const size_t width = H5Tget_size(ftype.id());
     std::vector<char> buf(n * width);
     if (H5Dread(ds.id(), ftype.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
       fail(loc.where(name), ": read failed");
