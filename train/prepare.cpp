@@ -33,6 +33,7 @@ std::string prepare_anchors(const TrainConfig& c, const RunData& d, const fs::pa
   const std::string path = (base / cat("anchors-k", c.model.decoder.anchors, "-seed", c.data.anchor_seed, ".h5")).string();
   if (file_exists(path)) return path;
   std::fprintf(stderr, "building %d anchors from %s\n", c.model.decoder.anchors, d.train[0].c_str());
+  make_dirs(base.string());
   const data::NormStats stats =
       d.stats == "diffusion_planner" ? data::NormStats::diffusion_planner() : data::NormStats::load(d.stats);
   data::KMeansOptions km;
@@ -81,7 +82,7 @@ RunData prepare_run_data(const TrainConfig& c) {
   // Statistics and anchors live beside generated scenes, or in the cache for the user's own files.
   const fs::path base = c.data.train.empty() ? fs::path(d.train[0]).parent_path()
                                              : fs::path(derived_files_dir(c.data.cache, d.train));
-  make_dirs(base.string());
+  // The folder is made only when a file goes into it: a run that fails on its inputs leaves none.
   d.stats = c.data.stats;
   // Fine-tuning keeps the normalization and anchors the weights were trained with, unless given.
   if (!c.init.empty() && d.stats.empty()) d.stats = (fs::path(c.init) / "stats.json").string();
@@ -90,6 +91,7 @@ RunData prepare_run_data(const TrainConfig& c) {
     d.stats = (base / "stats.json").string();
     if (!file_exists(d.stats)) {
       std::fprintf(stderr, "computing statistics of %s\n", d.train[0].c_str());
+      make_dirs(base.string());
       data::compute_stats(d.train).save(d.stats);
     }
   }

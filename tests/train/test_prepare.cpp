@@ -65,4 +65,18 @@ TEST(PrepareRunData, TwoDatasetsWithOneFileNameKeepTheirOwnStatistics) {
   EXPECT_EQ(keys(full.stats), data::compute_stats({d.scenes}).to_json().at("keys").dump());
 }
 
+TEST(PrepareRunData, GivenStatisticsAndAnchorsLeaveTheCacheUntouched) {
+  // Before: the derived-files folder was made on every call, so each test run left an empty one.
+  const TrainData& d = TrainData::get();
+  const std::string root = fresh_dir("prepare_nothing_derived");
+  json j = tiny_run(10);
+  j["data"]["cache"] = root + "/cache";
+  j["data"]["stats"] = d.stats;
+  j["data"]["anchors"] = d.anchors;
+  const train::RunData r = train::prepare_run_data(train::train_config_from_json(j, "test"));
+  EXPECT_EQ(r.stats, d.stats);
+  EXPECT_EQ(r.anchors, d.anchors);
+  EXPECT_FALSE(fs::exists(root + "/cache"));
+}
+
 }  // namespace tddm::test
