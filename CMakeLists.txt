@@ -20,6 +20,17 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
+# MPI (OpenMPI from Debian, installed by tools/setup.sh): data-parallel training and sharded evaluation
+# across processes (docs/distributed.md). Optional: without it every collective is the one-process case.
+option(TDDM_MPI "build with MPI when it is found" ON)
+set(TDDM_WITH_MPI OFF)
+if(TDDM_MPI)
+  find_package(MPI COMPONENTS C)
+  if(MPI_C_FOUND)
+    set(TDDM_WITH_MPI ON)
+  endif()
+endif()
+message(STATUS "tddm: MPI ${TDDM_WITH_MPI}")
 
 enable_testing()
 include(GoogleTest)

@@ -8,5 +8,6 @@ add_library(tddm_bench STATIC
   plan.cpp
   planners.cpp
   data.cpp
+  comm.cpp
 )
-target_link_libraries(tddm_bench PUBLIC tddm_train tddm_infer tddm_sim tddm_data tddm_autograd tddm_util)
+target_link_libraries(tddm_bench PUBLIC tddm_train tddm_infer tddm_sim tddm_data tddm_autograd tddm_dist tddm_util)

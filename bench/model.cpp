@@ -1,5 +1,7 @@
 #include "bench/model.h"
 
+#include "util/dist.h"
+
 #include <algorithm>
 #include <memory>
 
@@ -98,12 +100,18 @@ ModelBench run_model_bench(const ModelBenchOptions& o) {
   out.parameters = model.counts().total;
   out.anchors = cfg.decoder.anchors;
   const int restore = num_threads();
+  // Under mpirun each rank steps its part of the batch, as the trainer does (util/dist.h).
+  const auto [first, last] = step.rank_part(o.batch);
+  const data::SceneBatch part = dist::world().size > 1 ? train::slice_batch(batch, first, last) : batch;
+  const std::string impl = dist::world().size > 1 ? cat("tddm (ours), ", dist::world().size, " ranks") : "tddm (ours)";
   for (int threads : o.threads) {
     set_num_threads(threads);
     int64_t k = 0;
-    const double step_s = median_seconds([&] { step.run(batch, 1, k++); }, o.step_timing);
+    dist::take_comm_seconds();
+    const double step_s = median_seconds([&] { step.run(part, o.batch, 1, k++); }, o.step_timing);
+    const double comm_s = dist::take_comm_seconds() / double(std::max<int64_t>(1, k));
     const double lat = median_seconds([&] { forward_once(model, tape, single); }, o.latency_timing);
-    out.rows.push_back({"tddm (ours)", threads, step_s * 1e3, double(o.batch) / step_s, lat * 1e3});
+    out.rows.push_back({impl, threads, step_s * 1e3, double(o.batch) / step_s, lat * 1e3, comm_s * 1e3});
   }
   set_num_threads(restore);
   if (o.profile) out.profile = profile_steps(model, *objective, batch);

@@ -26,6 +26,7 @@ struct ModelRow {
   std::string impl;  // "tddm (ours)" or "torch VERSION"
   int threads;
   double step_ms, samples_per_s, latency_ms;
+  double comm_ms = 0;  // per step in collectives (under mpirun; waiting for the slowest rank included)
 };
 
 struct OpProfileRow {

@@ -13,5 +13,5 @@ add_executable(tddm
   cmd_sweep.cpp
   cmd_world.cpp
 )
-target_link_libraries(tddm PRIVATE tddm_bench tddm_sweep tddm_infer tddm_train tddm_world tddm_sim tddm_nn tddm_autograd tddm_data tddm_util CLI11::CLI11)
+target_link_libraries(tddm PRIVATE tddm_bench tddm_sweep tddm_infer tddm_train tddm_world tddm_sim tddm_nn tddm_autograd tddm_data tddm_dist tddm_util CLI11::CLI11)
 set_target_properties(tddm PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -2,12 +2,16 @@
 // here each subcommand parses its options and prints the rows as a table or as JSON lines.
 #include <cstdio>
 
+#include "bench/comm.h"
 #include "bench/data.h"
 #include "bench/model.h"
 #include "bench/ops.h"
 #include "bench/plan.h"
 #include "bench/planners.h"
 #include "cli/cli.h"
+#include "nn/config.h"
+#include "nn/model.h"
+#include "util/dist.h"
 
 namespace tddm::cli {
 
@@ -38,6 +42,7 @@ void add_ops(CLI::App& bench_cmd) {
 }
 
 void print_model(const bench::ModelBenchOptions& o, const bench::ModelBench& m, bool json) {
+  if (dist::world().rank != 0) return;  // under mpirun: rank 0 speaks for the job
   if (json) {
     for (const auto& r : m.rows)
       std::printf("{\"config\": \"%s\", \"impl\": \"%s\", \"batch\": %d, \"threads\": %d, \"step_ms\": %.3f, "
@@ -51,9 +56,14 @@ void print_model(const bench::ModelBenchOptions& o, const bench::ModelBench& m, 
   }
   std::printf("model %s (%lld parameters), batch %d, occupancy 20 agents / 3 static / 40 lanes, M = %d anchors, %s\n",
               o.config.c_str(), (long long)m.parameters, o.batch, m.anchors, bench::cpu_model().c_str());
-  std::printf("%-32s %7s %14s %11s %22s\n", "implementation", "threads", "train step ms", "samples/s", "batch-1 forward ms");
-  for (const auto& r : m.rows)
-    std::printf("%-32s %7d %14.1f %11.1f %22.2f\n", r.impl.c_str(), r.threads, r.step_ms, r.samples_per_s, r.latency_ms);
+  const bool ranks = dist::world().size > 1;
+  std::printf("%-32s %7s %14s %11s %22s%s\n", "implementation", "threads", "train step ms", "samples/s", "batch-1 forward ms",
+              ranks ? "   comm ms/step" : "");
+  for (const auto& r : m.rows) {
+    std::printf("%-32s %7d %14.1f %11.1f %22.2f", r.impl.c_str(), r.threads, r.step_ms, r.samples_per_s, r.latency_ms);
+    if (ranks) std::printf(" %15.2f", r.comm_ms);
+    std::printf("\n");
+  }
 }
 
 void add_model(CLI::App& bench_cmd) {
@@ -149,6 +159,42 @@ void add_data(CLI::App& bench_cmd) {
   cmd->callback([] { print_data(o, bench::run_data_bench(o)); });
 }
 
+void print_comm(const bench::CommBench& b) {
+  if (dist::world().rank != 0) return;
+  std::printf("ordered gradient sum (dist::ordered_shard_sum), %d ranks, %s; %s\n", b.ranks, b.transport.c_str(),
+              bench::cpu_model().c_str());
+  std::printf("model constants, measured apart: latency %.2f us, %.2f GB/s point to point (ping-pong), memory %.2f GB/s (memcpy)\n",
+              b.model.alpha_s * 1e6, b.model.beta_s_per_byte > 0 ? 1e-9 / b.model.beta_s_per_byte : 0.0,
+              b.model.gamma_s_per_byte > 0 ? 1e-9 / b.model.gamma_s_per_byte : 0.0);
+  std::printf("%12s %16s %13s %10s %8s\n", "floats", "wire bytes/rank", "measured ms", "model ms", "ratio");
+  for (const auto& r : b.rows)
+    std::printf("%12lld %16.0f %13.3f %10.3f %8.2f\n", (long long)r.floats, r.bytes_per_rank, r.measured_ms, r.model_ms,
+                r.model_ms > 0 ? r.measured_ms / r.model_ms : 0.0);
+  if (b.cluster.empty()) return;
+  std::printf("\npredicted: the paper model, batch 320, 500 epochs of 200 k scenarios (TDDM-spec), one shard per rank\n");
+  std::printf("%6s %8s %9s %10s %12s %10s %14s\n", "ranks", "Gbit/s", "alpha us", "comm ms", "compute ms", "step ms",
+              "days (500 ep)");
+  for (const auto& r : b.cluster)
+    std::printf("%6d %8.0f %9.1f %10.2f %12.1f %10.1f %14.2f\n", r.ranks, r.gbit_per_s, r.alpha_us, r.comm_ms, r.compute_ms,
+                r.step_ms, r.days_500_epochs);
+}
+
+void add_comm(CLI::App& bench_cmd) {
+  static bench::CommBenchOptions o;
+  static std::string paper_config;
+  auto* cmd = bench_cmd.add_subcommand("comm", "under mpirun: the gradient exchange against message size, and its cost model");
+  cmd->add_option("--floats", o.floats, "message sizes in floats (default 2^10 ... 2^23)")->delimiter(',');
+  cmd->add_option("--shards-per-rank", o.shards_per_rank, "shards each rank holds")->capture_default_str();
+  cmd->add_option("--reps", o.reps, "timed repetitions per size (median)")->capture_default_str();
+  cmd->add_option("--paper-config", paper_config, "model config whose parameter count the cluster prediction uses");
+  cmd->add_option("--paper-samples-per-s", o.paper_samples_per_s,
+                  "one rank's training samples/s of that model (tddm bench model), for the prediction");
+  cmd->callback([] {
+    if (!paper_config.empty()) o.paper_parameters = nn::TddmModel(nn::load_model_config(paper_config, {})).counts().total;
+    print_comm(bench::run_comm_bench(o));
+  });
+}
+
 }  // namespace
 
 void add_bench_command(CLI::App& app) {
@@ -159,6 +205,7 @@ void add_bench_command(CLI::App& app) {
   add_plan(*bench_cmd);
   add_planners(*bench_cmd);
   add_data(*bench_cmd);
+  add_comm(*bench_cmd);
 }
 
 }  // namespace tddm::cli

@@ -10,6 +10,7 @@
 #include "sim/render_worst.h"
 #include "cli/cli.h"
 #include "util/config.h"
+#include "util/dist.h"
 #include "util/error.h"
 #include "util/files.h"
 #include "util/progress.h"
@@ -52,6 +53,7 @@ void run_simulate(const SimulateArgs& a) {
   Timer timer;
   const auto results = sim::evaluate_planner(file, indices, a.planner, planner_args, options);
   const double seconds = timer.seconds();
+  if (dist::world().rank != 0) return;  // under MPI every rank holds all results; rank 0 writes them
 
   double planner_seconds = 0;
   std::map<std::string, double> counters;
@@ -65,6 +67,7 @@ void run_simulate(const SimulateArgs& a) {
                           {"overrides", a.overrides},
                           {"model", a.model},
                           {"jobs", jobs},
+                          {"ranks", dist::world().size},
                           {"wall_seconds", seconds},
                           {"planner_seconds", planner_seconds}};
   if (!counters.empty()) extra["planner_counters"] = counters;

@@ -3,6 +3,8 @@
 
 #include "cli/cli.h"
 #include "sweep/sweep.h"
+#include "util/dist.h"
+#include "util/error.h"
 
 namespace tddm::cli {
 
@@ -15,6 +17,9 @@ struct SweepArgs {
 };
 
 void run_sweep_command(SweepArgs& a) {
+  // Every rank would append the same ledger lines: a cluster runs one cell per job instead.
+  TDDM_CHECK(dist::world().size == 1, "sweep: not under mpirun; run one cell per job with --cell (docs/sweeps.md), "
+             "each of which may be an MPI job of tddm train / tddm simulate");
   for (const auto& g : a.grids) a.o.grids.push_back(sweep::parse_grid(g));
   a.o.presets = a.presets;
   a.o.eval = a.eval;

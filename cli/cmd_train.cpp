@@ -6,6 +6,7 @@
 #include "cli/cli.h"
 #include "train/prepare.h"
 #include "train/trainer.h"
+#include "util/dist.h"
 
 namespace tddm::cli {
 
@@ -54,7 +55,8 @@ void run_train(const TrainOptions& o) {
     files = train::prepare_run_data(cfg);
   }
   train::Trainer trainer(cfg, files, out, resume);
-  print_result(trainer.run(o.stop_after), out);
+  const train::TrainResult r = trainer.run(o.stop_after);
+  if (dist::world().rank == 0) print_result(r, out);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include "infer/hybrid.h"
 #include "infer/planner.h"
 #include "cli/cli.h"
+#include "util/dist.h"
 #include "util/error.h"
 #include "util/threads.h"
 
@@ -19,7 +20,15 @@ void bound_thread_options(CLI::App& app) {
 
 }  // namespace
 
+// An error under MPI names its rank and ends the whole job (no rank left waiting in a collective).
+int fail_with(const char* what) {
+  std::fprintf(stderr, "tddm: error: %s%s\n", tddm::dist::rank_prefix().c_str(), what);
+  if (tddm::dist::world().size > 1) tddm::dist::abort_job(1);
+  return 1;
+}
+
 int main(int argc, char** argv) {
+  tddm::dist::Session mpi(&argc, &argv);  // MPI only when started by a launcher
   CLI::App app{"tddm: the Temporally Decoupled Diffusion Model planner (train, run, evaluate)"};
   app.require_subcommand(1);
   tddm::infer::register_tddm_planner();    // --planner tddm for tddm simulate
@@ -46,12 +55,8 @@ int main(int argc, char** argv) {
     const std::string sub = parsed.empty() ? "" : tddm::cat(parsed.front()->get_name(), " ");
     std::fprintf(stderr, "tddm: error: %s (see tddm %s--help)\n", e.what(), sub.c_str());
     return 1;
-  } catch (const tddm::Error& e) {
-    std::fprintf(stderr, "tddm: error: %s\n", e.what());
-    return 1;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "tddm: error: %s\n", e.what());
-    return 1;
+    return fail_with(e.what());
   }
   return 0;
 }

@@ -93,8 +93,17 @@ struct Loader::Impl {
   std::shared_ptr<const SceneChunk> acquire(int64_t epoch, int unit, const Plan& p, bool wait);
   void release(int64_t epoch, int unit);
   SceneBatch build(int64_t global);
+  // Batch positions [first, last) of batch b of the plan's order.
+  std::pair<int64_t, int64_t> part_of(int64_t b, size_t order_size) const {
+    const int64_t B = opt.batch_size, end = std::min<int64_t>((b + 1) * B, int64_t(order_size));
+    const int64_t last = opt.part_end < 0 ? end : std::min(end, b * B + opt.part_end);
+    return {std::min(last, b * B + opt.part_begin), last};
+  }
+  // augment_seed: the batch's stream seed (nullptr: no augmentation); sample j draws from its own
+  // stream, keyed by its position first_position + j in the whole batch.
   void assemble(const std::vector<int64_t>& idx, const std::vector<std::shared_ptr<const SceneChunk>>& chunks,
-                const std::vector<int>& chunk_units, Rng* rng, SceneBatch& out) const;
+                const std::vector<int>& chunk_units, const uint64_t* augment_seed, int64_t first_position,
+                SceneBatch& out) const;
 
   void start_workers();
   void stop_workers();
@@ -106,6 +115,8 @@ Loader::Impl::Impl(LoaderOptions o) : opt(std::move(o)) {
   TDDM_CHECK(opt.batch_size >= 1, "loader: batch_size must be >= 1, got ", opt.batch_size);
   TDDM_CHECK(opt.workers >= 0 && opt.prefetch >= 1, "loader: workers must be >= 0 and prefetch >= 1");
   TDDM_CHECK(opt.shuffle_window >= 0, "loader: shuffle_window must be >= 0");
+  TDDM_CHECK(opt.part_begin >= 0 && (opt.part_end < 0 || (opt.part_begin < opt.part_end && opt.part_end <= opt.batch_size)),
+             "loader: batch part [", opt.part_begin, ", ", opt.part_end, ") is not inside a batch of ", opt.batch_size);
   const std::set<std::string> types(opt.scenario_types.begin(), opt.scenario_types.end());
   int64_t base = 0;
   for (const std::string& path : opt.files) {
@@ -149,12 +160,12 @@ Plan Loader::Impl::make_plan(int64_t epoch) const {
       p.order.insert(p.order.end(), mixed.begin(), mixed.end());
     }
   }
-  const int64_t B = opt.batch_size;
   p.batch_units.resize(size_t(batches));
   p.uses.assign(units.size(), 0);
   for (int64_t b = 0; b < batches; ++b) {
     std::vector<int>& us = p.batch_units[size_t(b)];
-    for (int64_t i = b * B; i < std::min<int64_t>((b + 1) * B, int64_t(p.order.size())); ++i) us.push_back(unit_of(p.order[i]));
+    const auto [first, last] = part_of(b, p.order.size());
+    for (int64_t i = first; i < last; ++i) us.push_back(unit_of(p.order[i]));
     std::sort(us.begin(), us.end());
     us.erase(std::unique(us.begin(), us.end()), us.end());
     for (int u : us) ++p.uses[size_t(u)];
@@ -206,17 +217,22 @@ void Loader::Impl::release(int64_t epoch, int unit) {
 }
 
 void Loader::Impl::assemble(const std::vector<int64_t>& idx, const std::vector<std::shared_ptr<const SceneChunk>>& chunks,
-                            const std::vector<int>& chunk_units, Rng* rng, SceneBatch& out) const {
+                            const std::vector<int>& chunk_units, const uint64_t* augment_seed,
+                            int64_t first_position, SceneBatch& out) const {
   out = empty_batch(int(idx.size()));
   for (size_t j = 0; j < idx.size(); ++j) {
     auto [f, local] = locate(idx[j]);
     const int u = unit_of(idx[j]);
     const size_t c = size_t(std::find(chunk_units.begin(), chunk_units.end(), u) - chunk_units.begin());
     SceneSample s = files[f]->sample_from(*chunks[c], local);
-    if (rng) retime_speed(s, opt.augment, *rng);  // first: the perturbation starts from the new speed
-    const bool augmented = rng ? perturb_state(s, opt.augment, *rng) : false;
-    if (rng) drop_speed_limits(s, opt.augment, *rng);
-    if (rng) drop_ego_state(s, opt.augment, *rng);  // after the perturbation, which reads vx
+    bool augmented = false;
+    if (augment_seed) {
+      Rng rng = Rng::derive(*augment_seed, uint64_t(first_position) + j);
+      retime_speed(s, opt.augment, rng);  // first: the perturbation starts from the new speed
+      augmented = perturb_state(s, opt.augment, rng);
+      drop_speed_limits(s, opt.augment, rng);
+      drop_ego_state(s, opt.augment, rng);  // after the perturbation, which reads vx
+    }
     put_sample(out, int(j), s, opt.stats, idx[j], augmented, opt.input_rules);
   }
 }
@@ -224,9 +240,8 @@ void Loader::Impl::assemble(const std::vector<int64_t>& idx, const std::vector<s
 SceneBatch Loader::Impl::build(int64_t global) {
   const int64_t epoch = global / batches, b = global % batches;
   const auto p = plan(epoch);
-  const int64_t B = opt.batch_size;
-  const std::vector<int64_t> idx(p->order.begin() + b * B,
-                                 p->order.begin() + std::min<int64_t>((b + 1) * B, int64_t(p->order.size())));
+  const auto [first, last] = part_of(b, p->order.size());
+  const std::vector<int64_t> idx(p->order.begin() + first, p->order.begin() + last);
   const std::vector<int>& us = p->batch_units[size_t(b)];
   std::vector<std::shared_ptr<const SceneChunk>> chunks(us.size());
   struct Release {  // hand the chunks back even when assembly throws
@@ -248,9 +263,9 @@ SceneBatch Loader::Impl::build(int64_t global) {
     for (size_t i = 0; !progressed && i < us.size(); ++i)
       if (!chunks[i]) chunks[i] = acquire(epoch, us[i], *p, true), --left, progressed = true;
   }
-  Rng rng = Rng::derive(opt.augment_seed, (uint64_t(epoch) << 32) ^ uint64_t(b));
+  const uint64_t batch_seed = Rng::derive(opt.augment_seed, (uint64_t(epoch) << 32) ^ uint64_t(b)).next_u64();
   SceneBatch out;
-  assemble(idx, chunks, us, uses_rng(opt.augment) ? &rng : nullptr, out);
+  assemble(idx, chunks, us, uses_rng(opt.augment) ? &batch_seed : nullptr, first - b * opt.batch_size, out);
   return out;
 }
 

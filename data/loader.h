@@ -6,9 +6,10 @@
 //   while (loader.next(b)) { ... }      // one epoch; the next call starts the next epoch
 //   LoaderState st = loader.state();    // save with the checkpoint; loader.restore(st) resumes exactly
 //
-// Determinism: the epoch order is a function of (seed, epoch) and each batch's augmentation stream of
-// (augment_seed, epoch, batch index), so batches are identical whatever the number of workers and
-// however fast they run.
+// Determinism: the epoch order is a function of (seed, epoch) and each sample's augmentation stream of
+// (augment_seed, epoch, batch index, position in the batch), so batches are identical whatever the
+// number of workers and however fast they run, and a part of a batch (part_begin/part_end: one
+// rank's share under MPI) holds exactly those samples of the whole batch, decoding only its chunks.
 //
 // Shuffling is chunk-aware: samples are stored in compressed chunks of 64-256, and decoding a chunk
 // per sample would cost ~64x. An epoch permutes the chunks, takes them `shuffle_window` at a time and
@@ -64,6 +65,9 @@ struct LoaderOptions {
   NormStats stats = NormStats::diffusion_planner();
   InputRules input_rules;                   // the model's (nn ModelConfig::input_rules())
   ChunkReadMode read_mode = ChunkReadMode::Raw;
+  // Only positions [part_begin, part_end) of every batch are built (part_end -1: to its end); epoch
+  // order, batch count and augmentation stay those of the whole batches.
+  int part_begin = 0, part_end = -1;
 };
 
 struct LoaderState {

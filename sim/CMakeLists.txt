@@ -23,4 +23,4 @@ add_library(tddm_sim STATIC
   render_run.cpp
   render_worst.cpp
 )
-target_link_libraries(tddm_sim PUBLIC tddm_data tddm_util)
+target_link_libraries(tddm_sim PUBLIC tddm_data tddm_util tddm_dist)

@@ -9,6 +9,7 @@
 
 #include "data/scenario_types.h"
 #include "sim/bootstrap.h"
+#include "util/dist.h"
 #include "util/error.h"
 #include "util/parallel.h"
 #include "util/progress.h"
@@ -54,9 +55,10 @@ void parallel_scenarios(size_t n, const std::string& name, const PlannerArgs& ar
 
 }  // namespace
 
-std::vector<ScenarioResult> evaluate_planner(const data::ScenarioFile& file, const std::vector<size_t>& indices,
-                                             const std::string& name, const PlannerArgs& args,
-                                             const EvaluationOptions& o) {
+namespace {
+
+std::vector<ScenarioResult> evaluate_here(const data::ScenarioFile& file, const std::vector<size_t>& indices,
+                                          const std::string& name, const PlannerArgs& args, const EvaluationOptions& o) {
   std::vector<ScenarioResult> results(indices.size());
   parallel_scenarios(indices.size(), name, args, o.jobs, o.progress, [&](size_t k, Planner& planner) {
     const data::Scenario s = file.read(indices[k]);
@@ -67,6 +69,42 @@ std::vector<ScenarioResult> evaluate_planner(const data::ScenarioFile& file, con
     }
   });
   return results;
+}
+
+// Under MPI: rank r simulates positions r, r + K, r + 2K, ... (types are grouped in a file, so
+// striding balances the ranks), and every rank receives all results in scenario order. Results are
+// exchanged as result_to_json lines, which round-trip exactly: the summary is the one-process one.
+std::vector<ScenarioResult> evaluate_sharded(const data::ScenarioFile& file, const std::vector<size_t>& indices,
+                                             const std::string& name, const PlannerArgs& args, EvaluationOptions o) {
+  const dist::Group& g = dist::world();
+  std::vector<size_t> positions, mine;
+  for (size_t k = size_t(g.rank); k < indices.size(); k += size_t(g.size)) positions.push_back(k), mine.push_back(indices[k]);
+  o.progress = o.progress && g.rank == 0;
+  const std::vector<ScenarioResult> here = evaluate_here(file, mine, name, args, o);
+  std::string lines;
+  for (size_t i = 0; i < here.size(); ++i) lines += nlohmann::json{{"position", positions[i]}, {"result", result_to_json(here[i])}}.dump() + "\n";
+  const std::vector<char> all = dist::allgatherv(lines);
+  std::vector<ScenarioResult> results(indices.size());
+  std::vector<bool> seen(indices.size(), false);
+  for (size_t at = 0; at < all.size();) {
+    const size_t end = size_t(std::find(all.begin() + ptrdiff_t(at), all.end(), '\n') - all.begin());
+    const nlohmann::json j = nlohmann::json::parse(all.begin() + ptrdiff_t(at), all.begin() + ptrdiff_t(end));
+    const size_t k = j.at("position").get<size_t>();
+    TDDM_CHECK(k < results.size() && !seen[k], "sharded evaluation: result for position ", k, " received twice or out of range");
+    results[k] = result_from_json(j.at("result")), seen[k] = true;
+    at = end + 1;
+  }
+  TDDM_CHECK(std::find(seen.begin(), seen.end(), false) == seen.end(), "sharded evaluation: a rank's results are missing");
+  return results;
+}
+
+}  // namespace
+
+std::vector<ScenarioResult> evaluate_planner(const data::ScenarioFile& file, const std::vector<size_t>& indices,
+                                             const std::string& name, const PlannerArgs& args,
+                                             const EvaluationOptions& o) {
+  if (o.distribute && dist::world().size > 1) return evaluate_sharded(file, indices, name, args, o);
+  return evaluate_here(file, indices, name, args, o);
 }
 
 std::vector<ScenarioResult> evaluate_planner(const std::vector<const data::Scenario*>& scenarios, const std::string& name,
@@ -128,6 +166,18 @@ nlohmann::json result_to_json(const ScenarioResult& r) {
   j["planner_seconds"] = r.planner_seconds;
   if (!r.planner_counters.empty()) j["planner_counters"] = r.planner_counters;
   return j;
+}
+
+ScenarioResult result_from_json(const nlohmann::json& j) {
+  ScenarioResult r;
+  r.metrics = metrics_from_json(j);
+  r.index = j.at("index").get<size_t>();
+  r.id = j.at("id").get<std::string>();
+  r.type = j.at("type").get<std::string>();
+  r.sim_seconds = j.at("sim_seconds").get<double>();
+  r.planner_seconds = j.at("planner_seconds").get<double>();
+  if (j.contains("planner_counters")) r.planner_counters = j.at("planner_counters").get<std::map<std::string, double>>();
+  return r;
 }
 
 nlohmann::json summary_to_json(const Summary& s, const std::string& planner, SimMode mode, const nlohmann::json& extra) {

@@ -29,10 +29,13 @@ struct EvaluationOptions {
   MetricParams metrics;
   int jobs = 1;
   bool progress = true;
+  // Under MPI (util/dist.h), split the scenarios over the ranks; every rank gets all results.
+  bool distribute = true;
 };
 
 // Simulates and scores the scenarios `indices` of `file` with planner `name`. Each worker thread
 // builds one planner; errors from any scenario stop the run and are rethrown naming the scenario.
+// Under MPI every rank calls it, simulates its share, and returns the same, complete results.
 std::vector<ScenarioResult> evaluate_planner(const data::ScenarioFile& file, const std::vector<size_t>& indices,
                                              const std::string& name, const PlannerArgs& args,
                                              const EvaluationOptions& options);
@@ -60,6 +63,7 @@ struct Summary {
 Summary summarize(const std::vector<ScenarioResult>& results);
 
 nlohmann::json result_to_json(const ScenarioResult& r);
+ScenarioResult result_from_json(const nlohmann::json& j);  // its inverse, bit-exact
 // summary.json: {"planner", "mode", "scenarios", "score", "metrics": {...}, "types": {...}, plus `extra`}.
 nlohmann::json summary_to_json(const Summary& s, const std::string& planner, SimMode mode, const nlohmann::json& extra = {});
 std::string summary_to_markdown(const Summary& s, const std::string& planner, SimMode mode, const std::string& preamble = "");

@@ -94,7 +94,39 @@ nlohmann::json metrics_to_json(const ScenarioMetrics& m) {
   j["min_ttc_step"] = m.min_ttc_step;
   j["overspeed_integral_m"] = m.overspeed_integral;
   j["comfort_violation"] = m.comfort_violation;
+  j["progress_ratio"] = m.progress_ratio;
   return j;
+}
+
+ScenarioMetrics metrics_from_json(const nlohmann::json& j) {
+  ScenarioMetrics m;
+  m.score = j.at("score").get<double>();
+  for (size_t i = 0; i < kMetricNames.size(); ++i) m[i] = j.at("metrics").at(kMetricNames[i]).get<double>();
+  auto type_of = [](const std::string& name) {
+    for (int t = 0; t <= int(data::AgentType::GenericObject); ++t)
+      if (name == data::agent_type_name(data::AgentType(t))) return data::AgentType(t);
+    fail("scenario result: unknown agent type '", name, "'");
+  };
+  auto kind_of = [](const std::string& name) {
+    for (int k = 0; k <= int(CollisionKind::ActiveLateral); ++k)
+      if (name == collision_kind_name(CollisionKind(k))) return CollisionKind(k);
+    fail("scenario result: unknown collision kind '", name, "'");
+  };
+  for (const auto& e : j.at("collisions"))
+    m.collisions.push_back({e.at("step").get<int>(), e.at("track").get<int64_t>(), type_of(e.at("type").get<std::string>()),
+                            kind_of(e.at("kind").get<std::string>()), e.at("at_fault").get<bool>()});
+  m.at_fault_collisions = j.at("at_fault_collisions").get<int>();
+  m.max_outside_drivable = j.at("max_outside_drivable_m").get<double>();
+  m.max_outside_step = j.at("max_outside_step").get<int>();
+  m.worst_reverse_progress = j.at("worst_reverse_progress_m").get<double>();
+  m.ego_progress = j.at("ego_progress_m").get<double>();
+  m.expert_progress = j.at("expert_progress_m").get<double>();
+  m.min_ttc = j.at("min_ttc_s").is_null() ? 1e9 : j.at("min_ttc_s").get<double>();
+  m.min_ttc_step = j.at("min_ttc_step").get<int>();
+  m.overspeed_integral = j.at("overspeed_integral_m").get<double>();
+  m.comfort_violation = j.at("comfort_violation").get<std::string>();
+  m.progress_ratio = j.value("progress_ratio", 1.0);
+  return m;
 }
 
 }  // namespace tddm::sim

@@ -93,6 +93,8 @@ ScenarioMetrics score_log(const data::Scenario& s, const MetricParams& p = {});
 double combine_metrics(const std::array<double, 8>& value, const MetricParams& p = {});
 
 nlohmann::json metrics_to_json(const ScenarioMetrics& m);
+// The inverse of metrics_to_json (bit-exact: JSON numbers round-trip doubles).
+ScenarioMetrics metrics_from_json(const nlohmann::json& j);
 
 // ---- the individual metrics (exposed for tests and PDM-Closed) ----
 

@@ -15,7 +15,9 @@ namespace tddm::sweep {
 
 // Bump whenever training or evaluation code changes the numbers it produces: ledger lines of another
 // version are kept but never pooled with this one's, and are not skipped (the cell runs again).
-inline constexpr const char* kNumericsVersion = "1";
+// 2: each training sample draws its augmentation from its own stream (data/loader.h), so that a rank
+// decodes only its part of a batch under MPI.
+inline constexpr const char* kNumericsVersion = "2";
 
 // One KEY=V1,V2,... grid: the values are JSON (a bare word that is not JSON is a string).
 struct Grid {

@@ -15,7 +15,7 @@ for arg in "$@"; do
   esac
 done
 
-PACKAGES=(build-essential cmake pkg-config libeigen3-dev libhdf5-dev nlohmann-json3-dev libcli11-dev
+PACKAGES=(build-essential cmake pkg-config libeigen3-dev libhdf5-dev nlohmann-json3-dev libcli11-dev libopenmpi-dev openmpi-bin
           libgtest-dev googletest python3 python3-venv python3-pip)
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -11,4 +11,4 @@ add_library(tddm_train STATIC
   init.cpp
   prepare.cpp
 )
-target_link_libraries(tddm_train PUBLIC tddm_nn tddm_data tddm_autograd tddm_util PRIVATE tddm_world)
+target_link_libraries(tddm_train PUBLIC tddm_nn tddm_data tddm_autograd tddm_util tddm_dist PRIVATE tddm_world)

@@ -4,6 +4,7 @@
 
 #include "autograd/kernels.h"
 #include "autograd/ops.h"
+#include "util/dist.h"
 #include "util/parallel.h"
 
 namespace tddm::train {
@@ -42,63 +43,85 @@ data::SceneBatch slice_batch(const data::SceneBatch& b, int begin, int end) {
 }
 
 ShardedStep::ShardedStep(nn::TddmModel& model, const Objective& objective, int shards)
-    : model_(model), objective_(objective) {
-  for (int i = 0; i < std::max(1, shards); ++i) {
+    : model_(model), objective_(objective), shards_(std::max(1, shards)) {
+  const dist::Group& g = dist::world();
+  TDDM_CHECK(shards_ % g.size == 0, "train: ", shards_, " shards cannot be split evenly over ", g.size,
+             " ranks (set 'shards' to a multiple of the rank count)");
+  const int local = shards_ / g.size;
+  first_shard_ = g.rank * local;
+  for (int i = 0; i < local; ++i) {
     tapes_.push_back(std::make_unique<ag::Tape<float>>());
     grads_.emplace_back(size_t(model.params().store().numel()), 0.0f);
   }
 }
 
-StepResult ShardedStep::run(const data::SceneBatch& batch, uint64_t seed, int64_t step) {
-  const int S = std::min<int>(shards(), batch.size), B = batch.size;
+std::pair<int, int> ShardedStep::rank_part(int batch_size) const {
+  const int S = shards_, L = int(tapes_.size());
+  return {int(int64_t(first_shard_) * batch_size / S), int(int64_t(first_shard_ + L) * batch_size / S)};
+}
+
+StepResult ShardedStep::run(const data::SceneBatch& part, int batch_size, uint64_t seed, int64_t step) {
+  const int S = shards_, L = int(tapes_.size()), B = batch_size;
+  TDDM_CHECK(B >= S, "train: a batch of ", B, " samples cannot fill ", S, " shards");
+  const int offset = rank_part(B).first;
+  TDDM_CHECK(part.size == rank_part(B).second - offset, "train: this rank's part holds ", part.size,
+             " samples, its shards need ", rank_part(B).second - offset);
   const auto& cfg = model_.config();
   const int64_t M = cfg.decoder.anchors;
-  struct Shard {
-    double loss = 0, l1 = 0, cont = 0, bce = 0, acc = 0;
-    bool finite = true;
-  };
-  std::vector<Shard> out(static_cast<size_t>(S));
+  // Per shard: weighted loss, l1, continuity, bce, accuracy, finite (gathered from every rank).
+  constexpr int kFields = 6;
+  std::vector<double> mine(size_t(L) * kFields, 0.0);
   // Shard s holds samples [s B / S, (s + 1) B / S); its loss is weighted by its share of the batch.
-  auto run_shard = [&](int64_t s) {
+  auto run_shard = [&](int64_t l) {
+    const int64_t s = first_shard_ + l;
     const int begin = int(s * B / S), end = int((s + 1) * B / S);
-    const data::SceneBatch part = slice_batch(batch, begin, end);
-    ag::Tape<float>& tape = *tapes_[s];
+    const data::SceneBatch shard = slice_batch(part, begin - offset, end - offset);
+    ag::Tape<float>& tape = *tapes_[l];
     tape.reset();
-    std::fill(grads_[s].begin(), grads_[s].end(), 0.0f);
+    std::fill(grads_[l].begin(), grads_[l].end(), 0.0f);
     const uint64_t key = uint64_t(step) * 64 + uint64_t(s);
     nn::Context ctx{tape, model_.params(), true, Rng::derive(seed ^ 0xd5ull, key).next_u64()};
-    ctx.grad_base = grads_[s].data();
-    nn::Encoded enc = model_.encode(ctx, nn::scene_inputs(part));
+    ctx.grad_base = grads_[l].data();
+    nn::Encoded enc = model_.encode(ctx, nn::scene_inputs(shard));
     nn::Decoder::Cache cache = model_.precompute(ctx, enc);
     Rng rng = Rng::derive(seed, key);
-    NoisedInputs in = objective_.noise(part, rng);
+    NoisedInputs in = objective_.noise(shard, rng);
     nn::DecoderOutput o =
-        model_.decode(ctx, enc, cache, tape.constant_copy(in.noisy.data(), ag::Shape{part.size, M, cfg.future, 4}), in.t);
-    LossTerms t = objective_.loss(ctx, o, part, in);
-    const double w = double(part.size) / double(B);
-    Shard& r = out[s];
-    r.loss = t.total.value()[0] * w, r.l1 = t.l1 * w, r.cont = t.continuity * w, r.bce = t.bce * w, r.acc = t.accuracy * w;
-    r.finite = std::isfinite(r.loss);
-    if (r.finite) tape.backward(ag::scale(t.total, w));
+        model_.decode(ctx, enc, cache, tape.constant_copy(in.noisy.data(), ag::Shape{shard.size, M, cfg.future, 4}), in.t);
+    LossTerms t = objective_.loss(ctx, o, shard, in);
+    const double w = double(shard.size) / double(B);
+    double* r = &mine[size_t(l) * kFields];
+    r[0] = t.total.value()[0] * w, r[1] = t.l1 * w, r[2] = t.continuity * w, r[3] = t.bce * w, r[4] = t.accuracy * w;
+    r[5] = std::isfinite(r[0]) ? 1.0 : 0.0;
+    if (r[5] != 0.0) tape.backward(ag::scale(t.total, w));
   };
   // Always inside a parallel region: kernels then run single-threaded, so the bits depend on the
   // shards only, not on the thread count; a shard's error reaches the caller instead of terminating.
-  parallel_for_ordered(S, 0, run_shard);
+  parallel_for_ordered(L, 0, run_shard);
+  std::vector<double> all(size_t(S) * kFields);
+  dist::allgather(mine.data(), mine.size() * sizeof(double), all.data());
   StepResult r;
-  for (const Shard& sh : out) {
-    r.loss += sh.loss, r.l1 += sh.l1, r.continuity += sh.cont, r.bce += sh.bce, r.accuracy += sh.acc;
-    if (!sh.finite) r.non_finite = "loss";
+  for (int s = 0; s < S; ++s) {  // shard order, as one process sums them
+    const double* sh = &all[size_t(s) * kFields];
+    r.loss += sh[0], r.l1 += sh[1], r.continuity += sh[2], r.bce += sh[3], r.accuracy += sh[4];
+    if (sh[5] == 0.0) r.non_finite = "loss";
   }
   if (!r.non_finite.empty()) return r;
   // Sum the shards' gradients in shard order into the store.
   auto& store = model_.params().store();
   float* g = store.grads().data();
   const int64_t n = store.numel();
-  ag::parallel_for(n, S, [&](int64_t i) {
-    float acc = 0;
-    for (int s = 0; s < S; ++s) acc += grads_[s][i];
-    g[i] = acc;
-  });
+  if (dist::world().size == 1) {
+    ag::parallel_for(n, S, [&](int64_t i) {
+      float acc = 0;
+      for (int s = 0; s < S; ++s) acc += grads_[s][i];
+      g[i] = acc;
+    });
+  } else {
+    std::vector<const float*> local;
+    for (const auto& v : grads_) local.push_back(v.data());
+    dist::ordered_shard_sum(local, first_shard_, S, n, g);
+  }
   for (const auto& e : store.entries()) {
     const float* p = g + e.offset;
     for (int64_t i = 0; i < e.shape.numel(); ++i)

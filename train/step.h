@@ -5,6 +5,7 @@
 // shards, not the threads, fix the arithmetic.
 #pragma once
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "train/objective.h"
@@ -19,18 +20,26 @@ struct StepResult {
 // Samples [begin, end) of a batch as a batch of their own.
 data::SceneBatch slice_batch(const data::SceneBatch& b, int begin, int end);
 
+// Under MPI (util/dist.h) each of the K ranks runs shards [rank S / K, (rank + 1) S / K) on its part of
+// the batch, and the shard gradients are summed in shard order across ranks: K ranks give the bits of
+// one process with the same shard count.
 class ShardedStep {
  public:
   ShardedStep(nn::TddmModel& model, const Objective& objective, int shards);
   // Forward + backward of the batch at this step (noise and dropout from (seed, step, shard)); leaves
-  // the mean gradient over the batch in the store's gradient buffer.
-  StepResult run(const data::SceneBatch& batch, uint64_t seed, int64_t step);
-  int shards() const { return int(tapes_.size()); }
+  // the mean gradient over the batch in the store's gradient buffer. `part` holds this rank's samples
+  // of a batch of `batch_size` (rank_part(batch_size)); one process: the whole batch.
+  StepResult run(const data::SceneBatch& part, int batch_size, uint64_t seed, int64_t step);
+  StepResult run(const data::SceneBatch& batch, uint64_t seed, int64_t step) { return run(batch, batch.size, seed, step); }
+  int shards() const { return shards_; }
+  // Batch positions [first, last) of this rank's shards in a batch of batch_size samples.
+  std::pair<int, int> rank_part(int batch_size) const;
 
  private:
   nn::TddmModel& model_;
   const Objective& objective_;
-  std::vector<std::unique_ptr<ag::Tape<float>>> tapes_;
+  int shards_, first_shard_;
+  std::vector<std::unique_ptr<ag::Tape<float>>> tapes_;  // this rank's shards
   std::vector<std::vector<float>> grads_;
 };
 

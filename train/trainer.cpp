@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include "autograd/ops.h"
 #include "data/anchors.h"
@@ -14,6 +15,7 @@
 #include "train/checkpoint.h"
 #include "train/init.h"
 #include "train/step.h"
+#include "util/dist.h"
 #include "util/error.h"
 #include "util/files.h"
 #include "util/progress.h"
@@ -92,6 +94,7 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
   ema_ = model_->params().store().values();
   s.adam = AdamW(ema_.size());
   s.step = std::make_unique<ShardedStep>(*model_, *s.objective, s.cfg.shards);
+  const bool writer = dist::world().rank == 0;  // under MPI only rank 0 writes files and prints
 
   data::LoaderOptions lo;
   lo.files = s.files.train;
@@ -106,6 +109,7 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
   lo.stats = s.stats;
   lo.input_rules.ego_state_min_speed = s.cfg.model.encoder.ego_state_min_speed;  // validation keeps them (vo = lo)
   lo.input_rules.ego_route_pose = s.cfg.model.encoder.ego_route_pose;
+  std::tie(lo.part_begin, lo.part_end) = s.step->rank_part(s.cfg.batch_size);  // this rank decodes its share only
   s.loader = std::make_unique<data::Loader>(lo);
   TDDM_CHECK(s.loader->batches_per_epoch() > 0, "train: ", s.loader->num_samples(), " training samples for batch_size ",
              s.cfg.batch_size);
@@ -120,6 +124,7 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
   vo.augment.enabled = false;
   vo.augment.state_dropout = 0, vo.augment.speed_retime = 0, vo.augment.limit_dropout = 0;
   vo.shuffle = false;
+  vo.part_begin = 0, vo.part_end = -1;
   data::Loader val_loader(vo);
   const int64_t nv = std::min<int64_t>(s.cfg.data.val_samples, val_loader.num_samples());
   std::vector<int64_t> pick;
@@ -132,8 +137,8 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
     TDDM_CHECK(file_exists(ck), ck, ": no checkpoint to resume from");
     load_checkpoint(ck, *model_, ema_, s.adam, s.state);
     s.loader->restore(s.state.loader);
-    truncate_metrics(s.path("metrics.jsonl"), s.state.step);
-  } else {
+    if (writer) truncate_metrics(s.path("metrics.jsonl"), s.state.step);
+  } else if (writer) {
     std::filesystem::remove(s.path("metrics.jsonl"));
     write_text_atomic(s.path("config.json"), s.cfg.resolved.dump(2) + "\n");
     save_run_data(s.files, s.path("files.json"));
@@ -166,8 +171,12 @@ TrainResult Trainer::run(int64_t stop_after) {
   Impl& s = *impl_;
   auto& store = model_->params().store();
   const auto& cfg = s.cfg;
-  std::ofstream metrics(s.path("metrics.jsonl"), std::ios::app);
-  TDDM_CHECK(bool(metrics), s.path("metrics.jsonl"), ": cannot write");
+  const bool writer = dist::world().rank == 0, distributed = dist::world().size > 1;
+  std::ofstream metrics;
+  if (writer) {
+    metrics.open(s.path("metrics.jsonl"), std::ios::app);
+    TDDM_CHECK(bool(metrics), s.path("metrics.jsonl"), ": cannot write");
+  }
 
   auto run_validation = [&] {
     std::swap(store.values(), ema_);  // validate the EMA weights: what inference uses
@@ -180,16 +189,17 @@ TrainResult Trainer::run(int64_t stop_after) {
   auto previous = std::signal(SIGINT, on_sigint);
   const int64_t start_step = s.state.step;
   const int64_t todo = s.total_steps - start_step;
-  Progress bar(cfg.steps > 0 || cfg.epochs > 0 ? todo : 0, "train", cfg.progress);
+  Progress bar(cfg.steps > 0 || cfg.epochs > 0 ? todo : 0, "train", cfg.progress && writer);
   Timer session;
   auto checkpoint = [&] {
     s.state.elapsed_s += session.seconds();
     session.reset();
     s.state.loader = s.loader->state();
-    save_checkpoint(s.path("checkpoint.h5"), *model_, ema_, s.adam, s.state, cfg.resolved);
+    if (writer) save_checkpoint(s.path("checkpoint.h5"), *model_, ema_, s.adam, s.state, cfg.resolved);
   };
   // A copy of the checkpoint just written, under its step: what a samples-seen study evaluates.
   auto keep_checkpoint = [&](int64_t step) {
+    if (!writer) return;
     make_dirs(s.path("checkpoints"));
     const std::string kept = s.path(cat("checkpoints/step-", step, ".h5"));
     const std::string tmp = kept + ".tmp";
@@ -201,21 +211,24 @@ TrainResult Trainer::run(int64_t stop_after) {
   TrainResult result;
   ValMetrics last_val;
   bool last_line_at_end = false;
+  double comm_seconds = 0;  // in collectives since the last metrics line (MPI), over comm_steps steps
+  int64_t comm_steps = 0;
   while (s.state.step < s.total_steps) {
-    if (g_interrupted || (stop_after > 0 && s.state.step - start_step >= stop_after)) {
+    // Rank 0's clock and signals decide for every rank, so that all stop at the same step.
+    int stop = g_interrupted || (cfg.time_limit_s > 0 && s.state.elapsed_s + session.seconds() >= cfg.time_limit_s);
+    if (distributed) dist::broadcast(&stop, sizeof stop, 0);
+    if (stop || (stop_after > 0 && s.state.step - start_step >= stop_after)) {
       result.interrupted = true;
       break;
     }
-    if (cfg.time_limit_s > 0 && s.state.elapsed_s + session.seconds() >= cfg.time_limit_s) {
-      result.interrupted = true;
-      break;
-    }
-    data::SceneBatch batch;
+    data::SceneBatch batch;  // this rank's part of the batch
     if (!s.loader->next(batch)) continue;  // the epoch ended: the next call starts the next one
     Timer step_timer;
     const int64_t step = s.state.step;
-    const int64_t B = batch.size;
-    const StepResult res = s.step->run(batch, cfg.seed, step);
+    const int64_t B = cfg.batch_size;
+    dist::take_comm_seconds();
+    const StepResult res = s.step->run(batch, int(B), cfg.seed, step);
+    comm_seconds += dist::take_comm_seconds(), ++comm_steps;
     const double loss = res.loss;
     const double lr = learning_rate(cfg.optim, step, s.total_steps);
     if (!res.non_finite.empty()) {
@@ -246,11 +259,13 @@ TrainResult Trainer::run(int64_t stop_after) {
                    {"train_loss", r.loss / n},     {"train_l1", r.l1 / n},             {"train_continuity", r.continuity / n},
                    {"train_bce", r.bce / n},       {"train_accuracy", r.accuracy / n}, {"grad_norm", r.grad_norm / n},
                    {"skipped", s.state.skipped},   {"samples", s.state.samples},       {"samples_per_s", sps}};
-      if (s.state.step % cfg.val_every == 0 || at_end) {
+      if (distributed) line["ranks"] = dist::world().size, line["comm_s_per_step"] = comm_seconds / double(std::max<int64_t>(1, comm_steps));
+      comm_seconds = 0, comm_steps = 0;
+      if (writer && (s.state.step % cfg.val_every == 0 || at_end)) {
         last_val = run_validation();
         line.update(val_json(last_val));
       }
-      metrics << line.dump() << "\n" << std::flush;
+      if (writer) metrics << line.dump() << "\n" << std::flush;
       s.state.running = RunningSums{};
       last_line_at_end = at_end;
     }
@@ -265,10 +280,12 @@ TrainResult Trainer::run(int64_t stop_after) {
   if (result.interrupted || !last_line_at_end) {
     // Stopped early (SIGINT, time limit): a last checkpoint, and validation of where we are.
     checkpoint();
-    if (result.interrupted) last_val = run_validation();
+    if (result.interrupted && writer) last_val = run_validation();
   }
-  metrics.close();
-  plot_metrics(s.path("metrics.jsonl"), s.path("loss_curve.svg"));
+  if (writer) {
+    metrics.close();
+    plot_metrics(s.path("metrics.jsonl"), s.path("loss_curve.svg"));
+  }
   result.steps = s.state.step;
   result.seconds = train_seconds;
   result.samples_per_s = double(session_samples) / std::max(1e-9, train_seconds);

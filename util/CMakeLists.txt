@@ -2,3 +2,12 @@ add_library(tddm_util STATIC h5.cpp config.cpp files.cpp memory.cpp progress.cpp
 target_include_directories(tddm_util PUBLIC ${CMAKE_SOURCE_DIR})
 target_include_directories(tddm_util SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(tddm_util PUBLIC ${HDF5_C_LIBRARIES} nlohmann_json::nlohmann_json Eigen3::Eigen OpenMP::OpenMP_CXX)
+
+# The process group (util/dist.h): MPI when the build has it, one process otherwise. Its own library so
+# that only the code that distributes work links MPI.
+add_library(tddm_dist STATIC dist.cpp)
+target_link_libraries(tddm_dist PUBLIC tddm_util)
+if(TDDM_WITH_MPI)
+  target_compile_definitions(tddm_dist PRIVATE TDDM_WITH_MPI)
+  target_link_libraries(tddm_dist PRIVATE MPI::MPI_C)
+endif()

@@ -256,3 +256,41 @@ TEST_F(LoaderTest, WorkerErrorsReachTheConsumer) {
   });
   EXPECT_NE(err.find(b_ + ": key 'lanes': sample 13 (scenario 's73' frame 73)"), std::string::npos) << err;
 }
+
+TEST_F(LoaderTest, BatchPartsAreTheSamplesOfTheWholeBatch) {
+  // One rank's share under MPI: positions [part_begin, part_end) of every batch, augmentation
+  // included (each sample draws from its own stream), whatever the other parts hold.
+  auto with_part = [&](int begin, int end) {
+    LoaderOptions o = options(1);
+    o.augment.enabled = true;
+    o.augment.probability = 0.5;
+    o.part_begin = begin, o.part_end = end;
+    Loader l(o);
+    std::vector<SceneBatch> two = epoch(l);
+    for (auto& b : epoch(l)) two.push_back(b);
+    return two;
+  };
+  auto rows = [](const std::vector<float>& v, int size, int begin, int end) {
+    const size_t per = v.size() / size_t(size);
+    return std::vector<float>(v.begin() + ptrdiff_t(size_t(begin) * per), v.begin() + ptrdiff_t(size_t(end) * per));
+  };
+  const std::vector<SceneBatch> whole = with_part(0, -1);
+  int augmented_in_parts = 0;
+  for (auto [begin, end] : {std::pair{0, 3}, std::pair{3, 7}, std::pair{2, 5}}) {
+    const std::vector<SceneBatch> parts = with_part(begin, end);
+    ASSERT_EQ(parts.size(), whole.size());
+    for (size_t i = 0; i < whole.size(); ++i) {
+      const SceneBatch& w = whole[i];
+      const SceneBatch& p = parts[i];
+      ASSERT_EQ(p.size, end - begin);
+      EXPECT_EQ(p.index, std::vector<int64_t>(w.index.begin() + begin, w.index.begin() + end));
+      EXPECT_EQ(p.ego_current_state, rows(w.ego_current_state, w.size, begin, end));
+      EXPECT_EQ(p.ego_future_traj, rows(w.ego_future_traj, w.size, begin, end));
+      EXPECT_EQ(p.neighbor_agents_past, rows(w.neighbor_agents_past, w.size, begin, end));
+      EXPECT_EQ(p.augmented, std::vector<uint8_t>(w.augmented.begin() + begin, w.augmented.begin() + end));
+      for (uint8_t a : p.augmented) augmented_in_parts += a;
+    }
+  }
+  EXPECT_GT(augmented_in_parts, 20);  // the comparison covers augmented samples
+  EXPECT_NE(error_of([&] { with_part(5, 9); }).find("not inside a batch of 7"), std::string::npos);
+}

@@ -329,3 +329,40 @@ TEST(RenderWorst, WritesTheWorstScenariosPicturesAndEgoStates) {
   EXPECT_TRUE(render_worst(file, results, "constant-velocity", {}, options, "cv", (dir / "none").string(), 0).empty());
   fs::remove_all(dir);
 }
+
+TEST(ScenarioResultJson, RoundTripsEveryFieldBitForBit) {
+  // Sharded evaluation under MPI exchanges results as these lines: the summary must not move.
+  ScenarioResult r;
+  r.index = 17, r.id = "s-17", r.type = "starting_left_turn";
+  r.sim_seconds = 0.1 + 0.2, r.planner_seconds = 1.0 / 3.0;
+  r.planner_counters = {{"model_proposals", 3}, {"calls", 150}};
+  ScenarioMetrics& m = r.metrics;
+  for (size_t i = 0; i < m.value.size(); ++i) m[i] = 1.0 / double(i + 3);
+  m.score = 0.7234567891234567;
+  m.collisions.push_back({42, 9, AgentType::Pedestrian, CollisionKind::ActiveLateral, true});
+  m.collisions.push_back({60, 3, AgentType::Vehicle, CollisionKind::StoppedTrack, false});
+  m.at_fault_collisions = 1, m.max_outside_drivable = 0.3333333333333333, m.max_outside_step = 12;
+  m.worst_reverse_progress = 1e-17, m.ego_progress = 95.123456789, m.expert_progress = 101.5, m.progress_ratio = 0.93717;
+  m.min_ttc = 0.8999999999999999, m.min_ttc_step = 44, m.overspeed_integral = 2.5e-3, m.comfort_violation = "jerk";
+  const ScenarioResult back = result_from_json(nlohmann::json::parse(result_to_json(r).dump()));
+  EXPECT_EQ(back.index, r.index);
+  EXPECT_EQ(back.id, r.id);
+  EXPECT_EQ(back.type, r.type);
+  EXPECT_EQ(back.sim_seconds, r.sim_seconds);
+  EXPECT_EQ(back.planner_seconds, r.planner_seconds);
+  EXPECT_EQ(back.planner_counters, r.planner_counters);
+  EXPECT_EQ(back.metrics.value, m.value);
+  EXPECT_EQ(back.metrics.score, m.score);
+  ASSERT_EQ(back.metrics.collisions.size(), 2u);
+  EXPECT_EQ(back.metrics.collisions[0].type, AgentType::Pedestrian);
+  EXPECT_EQ(back.metrics.collisions[0].kind, CollisionKind::ActiveLateral);
+  EXPECT_TRUE(back.metrics.collisions[0].at_fault);
+  EXPECT_EQ(back.metrics.collisions[1].track_id, 3);
+  EXPECT_EQ(back.metrics.progress_ratio, m.progress_ratio);
+  EXPECT_EQ(back.metrics.min_ttc, m.min_ttc);
+  EXPECT_EQ(back.metrics.worst_reverse_progress, m.worst_reverse_progress);
+  EXPECT_EQ(result_to_json(back).dump(), result_to_json(r).dump());
+  ScenarioResult no_ttc = r;
+  no_ttc.metrics.min_ttc = 1e9;  // "none within horizon" is written as null and read back as 1e9
+  EXPECT_EQ(result_from_json(result_to_json(no_ttc)).metrics.min_ttc, 1e9);
+}
