@@ -1,4 +1,5 @@
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 
 #include "infer/hybrid.h"
@@ -21,10 +22,14 @@ void bound_thread_options(CLI::App& app) {
 }  // namespace
 
 // An error under MPI names its rank and ends the whole job (no rank left waiting in a collective).
-int fail_with(const char* what) {
+// The process ends here, without atexit handlers: after a failed write (a full disk) HDF5 keeps the
+// file it could not close, and its own clean-up at exit then crashes on it (HDF5 1.10). Everything
+// that was to be kept is closed and renamed already; what is abandoned is a temporary.
+[[noreturn]] void fail_with(const char* what) {
   std::fprintf(stderr, "tddm: error: %s%s\n", tddm::dist::rank_prefix().c_str(), what);
   if (tddm::dist::world().size > 1) tddm::dist::abort_job(1);
-  return 1;
+  std::fflush(nullptr);
+  std::_Exit(1);
 }
 
 int main(int argc, char** argv) {
@@ -56,7 +61,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "tddm: error: %s (see tddm %s--help)\n", e.what(), sub.c_str());
     return 1;
   } catch (const std::exception& e) {
-    return fail_with(e.what());
+    fail_with(e.what());
   }
   return 0;
 }

@@ -1,5 +1,7 @@
 #include "data/chunk_pipeline.h"
 
+#include "util/h5.h"
+
 #include "data/chunk_codec.h"
 #include "util/error.h"
 #include "util/threads.h"
@@ -43,6 +45,7 @@ void ChunkPipeline::finish() {
 }
 
 void ChunkPipeline::work() {
+  h5::silence_errors();  // a failed write (full disk) is reported once, as our own one line
   for (;;) {
     Job job;
     {

@@ -42,10 +42,12 @@ AppendTable::AppendTable(const h5::Location& parent, const std::string& name, hi
 }
 
 AppendTable::~AppendTable() {
+  // Only error paths get here without close(): the file is being abandoned, so the rows still
+  // buffered are dropped (after a failed submit the buffer may be gone) and the pipeline drained.
+  buffered_ = 0;
   try {
     close();
   } catch (...) {
-    // A failed final write surfaces through close(); the destructor only runs on error paths.
   }
 }
 
@@ -68,6 +70,7 @@ void AppendTable::write_buffer() {
   if (pipeline_) {
     // The pipeline stores whole chunks: a last, partial one goes out zero-padded.
     const size_t used = buffered_ * row_size_ * elem_size_;
+    TDDM_CHECK(buffer_.size() == chunk_rows_ * row_size_ * elem_size_, where_, ": write after a failed write");
     std::fill(buffer_.begin() + std::ptrdiff_t(used), buffer_.end(), 0);
     pipeline_->submit(ds_.id(), start, std::move(buffer_), elem_size_, where_);
     buffer_.assign(chunk_rows_ * row_size_ * elem_size_, 0);

@@ -253,6 +253,7 @@ Scenario ScenarioFile::read(const std::string& id) const {
 }
 
 Scenario ScenarioFile::read(size_t index) const {
+  h5::silence_errors();  // called from worker threads too (HDF5 keeps the setting per thread)
   TDDM_CHECK(index < size(), path_, ": scenario index ", index, " out of range (", size(), " scenarios)");
   const std::string where = cat(path_, ": scenario '", ids_[index], "' (#", index, ")");
   RawScenario raw;

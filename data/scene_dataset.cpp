@@ -191,6 +191,7 @@ size_t first_bad_flag(const uint8_t* v, size_t n) {
 }  // namespace
 
 std::shared_ptr<const SceneChunk> SceneDataset::read_chunk(int64_t c, ChunkReadMode mode) const {
+  h5::silence_errors();  // called from the loader's workers too (HDF5 keeps the setting per thread)
   TDDM_CHECK(c >= 0 && c < num_chunks(), path_, ": chunk ", c, " out of range (", num_chunks(), " chunks)");
   const int64_t t0 = now_ns();
   struct AddTime {  // counted even when the chunk turns out bad

@@ -64,6 +64,14 @@ int64_t export_model_folder(const std::string& run_dir, const std::string& out_d
   const fs::path out(out_dir), tmp(out_dir + ".tmp." + std::to_string(::getpid()));
   check_replaceable(out);
   fs::remove_all(tmp);
+  struct RemoveUnlessMoved {  // a failed export (a full disk, say) leaves no half-written folder
+    fs::path path;
+    bool moved = false;
+    ~RemoveUnlessMoved() {
+      std::error_code ec;
+      if (!moved) fs::remove_all(path, ec);
+    }
+  } partial{tmp};
   make_dirs(tmp.string());
   nn::save_safetensors((tmp / "model.safetensors").string(), model.params().store(),
                        {{"config", cfg.model.to_json().dump()}, {"format", "tddm"}, {"weights", "ema"}}, &ema);
@@ -77,6 +85,7 @@ int64_t export_model_folder(const std::string& run_dir, const std::string& out_d
   const fs::path old(out_dir + ".old." + std::to_string(::getpid()));
   if (fs::exists(out)) fs::rename(out, old);
   fs::rename(tmp, out);
+  partial.moved = true;
   fs::remove_all(old);
   return state.step;
 }

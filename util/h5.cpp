@@ -11,8 +11,10 @@
 namespace tddm::h5 {
 
 void silence_errors() {
-  static std::once_flag once;
-  std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
+  // Thread-safe HDF5 keeps the error-printing setting per thread: each thread that calls HDF5 (the
+  // chunk writers and readers too) switches it off once, or a failed write prints HDF5's own stack.
+  thread_local bool silenced = false;
+  if (!silenced) H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr), silenced = true;
 }
 
 Handle& Handle::operator=(Handle&& o) noexcept {

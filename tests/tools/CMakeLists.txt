@@ -5,3 +5,6 @@ if(TDDM_WITH_MPI)
   add_test(NAME mpi_bit_identical COMMAND ${TDDM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi.py $<TARGET_FILE:tddm>)
   set_tests_properties(mpi_bit_identical PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 endif()
+# SIGKILL mid-training resumes to the same bits; a full disk (RLIMIT_FSIZE) ends every writer cleanly.
+add_test(NAME crash_safety COMMAND ${TDDM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_crash_safety.py $<TARGET_FILE:tddm>)
+set_tests_properties(crash_safety PROPERTIES TIMEOUT 900)
