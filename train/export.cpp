@@ -87,6 +87,7 @@ int64_t export_model_folder(const std::string& run_dir, const std::string& out_d
   fs::rename(tmp, out);
   partial.moved = true;
   fs::remove_all(old);
+  remove_stale_temporaries(out_dir);  // folders of exports killed before their rename
   return state.step;
 }
 

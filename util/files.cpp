@@ -1,6 +1,9 @@
 #include "util/files.h"
 
+#include <signal.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include <filesystem>
 #include <fstream>
@@ -26,6 +29,28 @@ void AtomicPath::commit() {
   std::filesystem::rename(temp_, final_, ec);
   if (ec) fail(final_, ": cannot move temporary into place: ", ec.message());
   committed_ = true;
+  remove_stale_temporaries(final_);
+}
+
+void remove_stale_temporaries(const std::string& final_path) {
+  namespace fs = std::filesystem;
+  const fs::path final_p(final_path);
+  const fs::path dir = final_p.parent_path().empty() ? fs::path(".") : final_p.parent_path();
+  const std::string name = final_p.filename().string();
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string f = e.path().filename().string();
+    for (const char* mark : {".tmp.", ".old."}) {
+      const std::string prefix = name + mark;
+      if (f.size() <= prefix.size() || f.compare(0, prefix.size(), prefix) != 0) continue;
+      const std::string pid = f.substr(prefix.size());
+      if (pid.find_first_not_of("0123456789") != std::string::npos || pid.size() > 9) continue;
+      const pid_t p = pid_t(std::stol(pid));
+      if (p == ::getpid() || ::kill(p, 0) == 0 || errno != ESRCH) continue;  // its writer may still run
+      std::error_code rm;
+      fs::remove_all(e.path(), rm);
+    }
+  }
 }
 
 void write_text_atomic(const std::string& path, const std::string& text) {

@@ -14,7 +14,8 @@ class AtomicPath {
   // Where to write now.
   const std::string& temp() const { return temp_; }
   const std::string& final_path() const { return final_; }
-  // Renames the temporary onto the final name (atomic on one filesystem).
+  // Renames the temporary onto the final name (atomic on one filesystem), then removes the
+  // temporaries of this name that killed processes left (remove_stale_temporaries).
   void commit();
 
  private:
@@ -22,6 +23,10 @@ class AtomicPath {
   std::string temp_;
   bool committed_ = false;
 };
+
+// Removes `<final_path>.tmp.<pid>` and `<final_path>.old.<pid>` (files or folders) whose process is
+// gone: what a writer killed with SIGKILL left behind. A live process's temporaries stay.
+void remove_stale_temporaries(const std::string& final_path);
 
 void write_text_atomic(const std::string& path, const std::string& text);
 std::string read_text(const std::string& path);

@@ -123,7 +123,8 @@ std::string attr_string(const Location& loc, const std::string& key);
 int64_t attr_int(const Location& loc, const std::string& key);
 double attr_double(const Location& loc, const std::string& key);
 
-// Switches off HDF5's automatic error printing (called once by File::open_read/create).
+// Switches off HDF5's automatic error printing on the calling thread (HDF5 keeps it per thread): File::open_read/
+// create, scenario and chunk reads and the chunk writer call it, so no thread prints HDF5's own stack.
 void silence_errors();
 
 }  // namespace tddm::h5

@@ -164,6 +164,31 @@ r = tddm(["simulate", "--planner", "idm", "--scenarios", scenarios, "--limit", "
 check(one_error_line(r), "simulate on a full disk: one line, exit 1", r.stderr[-400:])
 check(not temporaries(sim), "simulate on a full disk: no temporary left", str(temporaries(sim)))
 
+# ---- SIGKILL during generate (inside its writers), then a rerun: complete, and no litter ----
+gen = f"{TMP}/gen_killed"
+p = subprocess.Popen([TDDM, "generate", "--out", gen, "--scenarios", "60", "--seed", "6", "--jobs", "1"], cwd=ROOT, env=ENV,
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+deadline = time.time() + 120
+while p.poll() is None and not temporaries(gen) and time.time() < deadline:
+    time.sleep(0.02)
+time.sleep(0.3)
+p.send_signal(signal.SIGKILL)
+p.wait()
+left = temporaries(gen)
+check(not os.path.exists(f"{gen}/scenarios.h5") or not left, "killed generate: no file under a final name while writing")
+r = tddm(["generate", "--out", gen, "--scenarios", "60", "--seed", "6", "--jobs", "1"])
+check(r.returncode == 0 and os.path.exists(f"{gen}/scenes.h5"), "generate reruns to completion", r.stderr[-300:])
+check(bool(left) and not temporaries(gen), f"the rerun removed the killed run's temporaries ({len(left)} of them)",
+      str(temporaries(gen)))
+
+# ---- an export killed before its rename leaves a folder: the next export removes it ----
+dead = subprocess.Popen(["true"])
+dead.wait()  # a process id that no longer runs
+stale = f"{TMP}/model2.tmp.{dead.pid}"
+os.makedirs(stale)
+r = tddm(["export", "--run", f"{TMP}/whole", "--out", f"{TMP}/model2"])
+check(r.returncode == 0 and not os.path.exists(stale), "export removes a killed export's temporary folder", r.stderr[-300:])
+
 shutil.rmtree(TMP, ignore_errors=True)
 print(f"{len(failures)} failure(s)")
 sys.exit(1 if failures else 0)
