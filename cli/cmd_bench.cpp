@@ -73,6 +73,7 @@ void add_model(CLI::App& bench_cmd) {
   cmd->add_option("--config", o.config, "model config JSON")->required();
   cmd->add_option("--batch", o.batch, "training batch size")->capture_default_str();
   cmd->add_option("--shards", o.shards, "data-parallel shards of a training step (as the trainer)")->capture_default_str();
+  cmd->add_option("--threads", o.threads, "thread counts to measure (per rank under mpirun)")->delimiter(',')->capture_default_str();
   cmd->add_flag("--json", json, "one JSON object per line");
   cmd->add_flag("--profile", o.profile, "print time per op kind");
   cmd->add_flag("--torch", o.torch, "also run the PyTorch reference (tests/reference/bench_ref.py) in the same table");
