@@ -52,7 +52,11 @@ void run_train(const TrainOptions& o) {
     // Before any data is generated: a missing starting folder is an error of the command line.
     TDDM_CHECK(cfg.init.empty() || fs::is_directory(cfg.init), cfg.init, ": no such model folder to start from (key 'init' / "
                "--init; write it with tddm export first)");
-    files = train::prepare_run_data(cfg);
+    // Under MPI rank 0 generates and derives the data first, and the other ranks then find it: no
+    // two processes (on two machines, with colliding pids) write the same file at once.
+    if (dist::world().rank == 0) files = train::prepare_run_data(cfg);
+    dist::barrier();
+    if (dist::world().rank != 0) files = train::prepare_run_data(cfg);
   }
   train::Trainer trainer(cfg, files, out, resume);
   const train::TrainResult r = trainer.run(o.stop_after);
