@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "bench/timing.h"
 #include "util/dist.h"
 #include "util/error.h"
 
@@ -21,11 +22,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
 // Seconds per byte of a large memcpy on this rank (read + write counted as 2 bytes per byte copied).
 double memory_seconds_per_byte() {
   std::vector<char> a(size_t(64) << 20, 1), b(a.size());
@@ -35,7 +31,7 @@ double memory_seconds_per_byte() {
     std::memcpy(b.data(), a.data(), a.size());
     t.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
   }
-  return median(t) / (2.0 * double(a.size()));
+  return percentile(t, 50) / (2.0 * double(a.size()));
 }
 
 // The paper's schedule (TDDM-spec: 500 epochs of 200 k scenarios, batch 320) on K ranks.
@@ -85,7 +81,7 @@ CommBench run_comm_bench(const CommBenchOptions& o) {
       dist::ordered_shard_sum(local, g.rank * L, S, n, sum.data());
       if (r > 0) t.push_back(dist::take_comm_seconds());
     }
-    double measured = median(t);
+    double measured = percentile(t, 50);
     dist::broadcast(&measured, sizeof measured, 0);
     out.rows.push_back({n, 4.0 * double(n) * double(g.size - 1) / double(g.size) * double(L + 1), measured * 1e3,
                         out.model.seconds(g.size, L, n) * 1e3});

@@ -2,7 +2,6 @@
 
 #include <cmath>
 
-#include "autograd/kernels.h"
 #include "autograd/ops.h"
 #include "util/dist.h"
 #include "util/parallel.h"
@@ -63,9 +62,9 @@ std::pair<int, int> ShardedStep::rank_part(int batch_size) const {
 StepResult ShardedStep::run(const data::SceneBatch& part, int batch_size, uint64_t seed, int64_t step) {
   const int S = shards_, L = int(tapes_.size()), B = batch_size;
   TDDM_CHECK(B >= S, "train: a batch of ", B, " samples cannot fill ", S, " shards");
-  const int offset = rank_part(B).first;
-  TDDM_CHECK(part.size == rank_part(B).second - offset, "train: this rank's part holds ", part.size,
-             " samples, its shards need ", rank_part(B).second - offset);
+  const auto [offset, part_end] = rank_part(B);
+  TDDM_CHECK(part.size == part_end - offset, "train: this rank's part holds ", part.size, " samples, its shards need ",
+             part_end - offset);
   const auto& cfg = model_.config();
   const int64_t M = cfg.decoder.anchors;
   // Per shard: weighted loss, l1, continuity, bce, accuracy, finite (gathered from every rank).
@@ -111,17 +110,9 @@ StepResult ShardedStep::run(const data::SceneBatch& part, int batch_size, uint64
   auto& store = model_.params().store();
   float* g = store.grads().data();
   const int64_t n = store.numel();
-  if (dist::world().size == 1) {
-    ag::parallel_for(n, S, [&](int64_t i) {
-      float acc = 0;
-      for (int s = 0; s < S; ++s) acc += grads_[s][i];
-      g[i] = acc;
-    });
-  } else {
-    std::vector<const float*> local;
-    for (const auto& v : grads_) local.push_back(v.data());
-    dist::ordered_shard_sum(local, first_shard_, S, n, g);
-  }
+  std::vector<const float*> local;
+  for (const auto& v : grads_) local.push_back(v.data());
+  dist::ordered_shard_sum(local, first_shard_, S, n, g);  // one process: the same loop, no messages
   for (const auto& e : store.entries()) {
     const float* p = g + e.offset;
     for (int64_t i = 0; i < e.shape.numel(); ++i)

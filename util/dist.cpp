@@ -11,6 +11,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include <omp.h>
+
 #include "util/error.h"
 
 #ifdef TDDM_WITH_MPI
@@ -32,6 +34,18 @@ struct CommTimer {
   std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
   ~CommTimer() { g_comm_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); }
 };
+
+// out[i] = shard(0)[i] + shard(1)[i] + ... + shard(S-1)[i], added in that order from zero (the bits
+// depend on S only); rows split over threads when the vector is long enough to pay for a team.
+template <class Shard>
+void sum_in_shard_order(int S, int64_t n, Shard shard, float* out) {
+#pragma omp parallel for schedule(static) if (n >= (int64_t(1) << 16) && !omp_in_parallel())
+  for (int64_t i = 0; i < n; ++i) {
+    float acc = 0;
+    for (int s = 0; s < S; ++s) acc += shard(s)[i];
+    out[i] = acc;
+  }
+}
 
 // mpirun ends the other ranks with SIGTERM when one fails: say so in tddm's words, naming this rank.
 extern "C" void on_sigterm(int) {
@@ -63,14 +77,6 @@ bool launched_by_mpi() {
   for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS"})
     if (std::getenv(v)) return true;
   return false;
-}
-
-bool built_with_mpi() {
-#ifdef TDDM_WITH_MPI
-  return true;
-#else
-  return false;
-#endif
 }
 
 Session::Session(int* argc, char*** argv) {
@@ -147,7 +153,7 @@ void allgather(const void* send, size_t bytes, void* recv) {
 #endif
 }
 
-std::vector<char> allgatherv(const std::string& send, std::vector<size_t>* sizes) {
+std::vector<char> allgatherv(const std::string& send) {
   const int K = g_world.size;
   std::vector<uint64_t> lengths(static_cast<size_t>(K));
   const uint64_t mine = send.size();
@@ -156,7 +162,6 @@ std::vector<char> allgatherv(const std::string& send, std::vector<size_t>* sizes
   size_t total = 0;
   for (uint64_t l : lengths) total += l;
   out.resize(total);
-  if (sizes) sizes->assign(lengths.begin(), lengths.end());
   if (K == 1) {
     std::memcpy(out.data(), send.data(), send.size());
     return out;
@@ -179,11 +184,7 @@ void ordered_shard_sum(const std::vector<const float*>& local, int first_shard, 
              first_shard, ", ", first_shard + L, ") of ", S, "; each of the ", K, " ranks must hold ", S / std::max(1, K),
              " consecutive ones");
   if (K == 1) {
-    for (int64_t i = 0; i < n; ++i) {
-      float acc = 0;
-      for (int s = 0; s < S; ++s) acc += local[size_t(s)][i];
-      out[i] = acc;
-    }
+    sum_in_shard_order(S, n, [&](int s) { return local[size_t(s)]; }, out);
     return;
   }
 #ifdef TDDM_WITH_MPI
@@ -209,11 +210,7 @@ void ordered_shard_sum(const std::vector<const float*>& local, int first_shard, 
   // recv holds, source rank after source rank, each of its shards' slice `me`: shard order, since
   // ranks own consecutive blocks of shards in rank order.
   std::vector<float> summed(static_cast<size_t>(mine));
-  for (int64_t i = 0; i < mine; ++i) {
-    float acc = 0;
-    for (int s = 0; s < S; ++s) acc += recv[size_t(s) * size_t(mine) + size_t(i)];
-    summed[size_t(i)] = acc;
-  }
+  sum_in_shard_order(S, mine, [&](int s) { return recv.data() + size_t(s) * size_t(mine); }, summed.data());
   std::vector<int> counts(static_cast<size_t>(K)), offsets(static_cast<size_t>(K));
   for (int q = 0; q < K; ++q)
     counts[q] = as_count(size_t(slice_begin(q + 1) - slice_begin(q)), "ordered_shard_sum"),

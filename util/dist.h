@@ -22,8 +22,6 @@ struct Group {
 
 // Whether an MPI launcher started this process (its environment variables), whatever the build.
 bool launched_by_mpi();
-// Whether this binary was built with MPI.
-bool built_with_mpi();
 
 // Initializes MPI when launched by one (and built with it); finalizes at scope exit.
 class Session {
@@ -48,8 +46,8 @@ void barrier();
 void broadcast(void* data, size_t bytes, int root = 0);
 // Every rank's `bytes` bytes, in rank order, on every rank (recv holds size * bytes).
 void allgather(const void* send, size_t bytes, void* recv);
-// Variable-length: every rank's bytes in rank order, with each rank's length.
-std::vector<char> allgatherv(const std::string& send, std::vector<size_t>* sizes = nullptr);
+// Variable-length: every rank's bytes, concatenated in rank order.
+std::vector<char> allgatherv(const std::string& send);
 
 // The sum of S = total_shards vectors of n floats, shard s held by the rank that owns it (ranks own
 // equal contiguous blocks of S / size shards, in rank order; `local` holds this rank's, first_shard
