@@ -4,8 +4,7 @@
 #include <filesystem>
 
 #include "cli/cli.h"
-#include "train/prepare.h"
-#include "train/trainer.h"
+#include "train/stages.h"
 #include "util/dist.h"
 
 namespace tddm::cli {
@@ -32,7 +31,6 @@ void print_result(const train::TrainResult& r, const std::string& out) {
 
 void run_train(const TrainOptions& o) {
   train::TrainConfig cfg;
-  train::RunData files;
   std::string out;
   const bool resume = !o.resume.empty();
   TDDM_CHECK(!(resume && !o.init.empty()), "train: --init starts a new run from a model folder, --resume continues a run: give one");
@@ -41,7 +39,6 @@ void run_train(const TrainOptions& o) {
     json saved = load_json_file((fs::path(out) / "config.json").string());
     apply_overrides(saved, o.overrides);
     cfg = train::train_config_from_json(saved, (fs::path(out) / "config.json").string());
-    files = train::load_run_data((fs::path(out) / "files.json").string());
   } else {
     TDDM_CHECK(!o.config.empty(), "train: give --config FILE (or --resume DIR)");
     std::vector<std::string> overrides = o.overrides;
@@ -52,14 +49,8 @@ void run_train(const TrainOptions& o) {
     // Before any data is generated: a missing starting folder is an error of the command line.
     TDDM_CHECK(cfg.init.empty() || fs::is_directory(cfg.init), cfg.init, ": no such model folder to start from (key 'init' / "
                "--init; write it with tddm export first)");
-    // Under MPI rank 0 generates and derives the data first, and the other ranks then find it: no
-    // two processes (on two machines, with colliding pids) write the same file at once.
-    if (dist::world().rank == 0) files = train::prepare_run_data(cfg);
-    dist::barrier();
-    if (dist::world().rank != 0) files = train::prepare_run_data(cfg);
   }
-  train::Trainer trainer(cfg, files, out, resume);
-  const train::TrainResult r = trainer.run(o.stop_after);
+  const train::TrainResult r = train::train_run(cfg, out, resume, o.stop_after);
   if (dist::world().rank == 0) print_result(r, out);
 }
 

@@ -12,8 +12,7 @@
 #include "sim/evaluate.h"
 #include "sweep/sweep.h"
 #include "train/export.h"
-#include "train/prepare.h"
-#include "train/trainer.h"
+#include "train/stages.h"
 #include "util/error.h"
 #include "util/files.h"
 #include "util/progress.h"
@@ -94,17 +93,15 @@ bool in_ledger(const std::vector<json>& ledger, const std::string& eval_key) {
 }
 
 // Trains the job's model unless its folder exists (another cell of the same training, or an earlier
-// run); a checkpoint without a model folder is a killed training: it resumes. Returns the seconds
+// run); a started run without a model folder (a checkpoint, or a staged run's config) was killed: it
+// resumes. Returns the seconds
 // trained in this call, or -1 when the training stopped early (interrupted).
 double ensure_model(const Job& j, const std::string& run_dir, const SweepOptions& o, json& info) {
   const std::string model_dir = run_dir + "/model";
   info["trained"] = false;
   if (file_exists(model_dir + "/config.json")) return 0.0;
-  const bool resume = file_exists(run_dir + "/checkpoint.h5");
-  const train::RunData files =
-      resume ? train::load_run_data(run_dir + "/files.json") : train::prepare_run_data(j.train);
-  train::Trainer trainer(j.train, files, run_dir, resume);
-  const train::TrainResult r = trainer.run(o.stop_after_steps);
+  const bool resume = train::run_started(run_dir);
+  const train::TrainResult r = train::train_run(j.train, run_dir, resume, o.stop_after_steps);
   if (r.interrupted) return -1.0;
   train::export_model_folder(run_dir, model_dir);
   info["trained"] = true;

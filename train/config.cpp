@@ -169,12 +169,43 @@ void validate(const TrainConfig& c, const std::string& src) {
 
 }  // namespace
 
+json stage_json(const json& resolved_base, const json& stage) {
+  json j = resolved_base;
+  j.erase("stages");
+  merge_into(j, stage);
+  return j;
+}
+
+namespace {
+
+// Each stage a JSON object without the keys a stage cannot change, which resolves over the base:
+// a misspelled key or a bad value names the stage.
+std::vector<json> checked_stages(const json& stages, const json& resolved_base, const std::string& src) {
+  TDDM_CHECK(stages.is_array(), src, ": key 'stages' must be a list of partial configs");
+  std::vector<json> out;
+  for (size_t k = 0; k < stages.size(); ++k) {
+    const std::string where = cat(src, ": stages[", k, "]");
+    TDDM_CHECK(stages[k].is_object(), where, " must be a JSON object (keys laid over the config)");
+    for (const char* key : {"model", "out", "init", "init_new_parameters", "stages", "include"})
+      TDDM_CHECK(!stages[k].contains(key), where, ": key '", key, "' cannot change between stages (stage 1 takes the "
+                 "config's; each later stage starts from the one before's weights)");
+    train_config_from_json(stage_json(resolved_base, stages[k]), where);
+    out.push_back(stages[k]);
+  }
+  TDDM_CHECK(out.size() != 1, src, ": key 'stages' holds one stage: lay its keys over the config instead");
+  return out;
+}
+
+}  // namespace
+
 TrainConfig train_config_from_json(const json& user, const std::string& src) {
   TDDM_CHECK(!user.contains("switches"), src, ": key 'switches' is gone: set model.decoder.segments (N), "
              "model.decoder.groups, model.decoder.td_adaln, diffusion.independent_noise and inference.asymmetric_cfg");
   json j = user;
   json model_json = j.value("model", json());
   j.erase("model");
+  const json stages = j.value("stages", json::array());
+  j.erase("stages");
   j = resolve_config(train_defaults(), j, src);
   TrainConfig c;
   train_fields().read_into(c, j, src);
@@ -189,6 +220,8 @@ TrainConfig train_config_from_json(const json& user, const std::string& src) {
 
   j["model"] = c.model.to_json();
   j["inference"] = c.inference.to_json();
+  c.stages = checked_stages(stages, j, src);
+  if (!c.stages.empty()) j["stages"] = c.stages;
   c.resolved = j;
   return c;
 }

@@ -76,6 +76,9 @@ struct TrainConfig {
   std::string init;                 // a model folder whose weights start the run (fine-tuning); "" = fresh
   bool init_new_parameters = false;  // the run's model may add parameters to init's (they start fresh)
   bool progress = true;
+  // Stages (train/stages.h): partial configs laid over this one and trained in turn, each from the
+  // one before's exported weights. Empty: one run.
+  std::vector<json> stages;
 
   json resolved;  // the full resolved config (model inlined), saved as config.json
 };
@@ -88,5 +91,7 @@ json train_defaults();
 TrainConfig load_train_config(const std::string& path, const std::vector<std::string>& overrides);
 // From an already resolved config (a run folder's config.json).
 TrainConfig train_config_from_json(const json& resolved, const std::string& source);
+// One stage's config: the resolved base config without its stages, with the stage's keys laid over it.
+json stage_json(const json& resolved_base, const json& stage);
 
 }  // namespace tddm::train

@@ -7,6 +7,7 @@
 #include "nn/safetensors.h"
 #include "train/checkpoint.h"
 #include "train/config.h"
+#include "train/stages.h"
 #include "util/error.h"
 #include "util/files.h"
 
@@ -44,7 +45,8 @@ void check_replaceable(const fs::path& out) {
 
 }  // namespace
 
-int64_t export_model_folder(const std::string& run_dir, const std::string& out_dir, int64_t step) {
+int64_t export_model_folder(const std::string& staged_or_run_dir, const std::string& out_dir, int64_t step) {
+  const std::string run_dir = final_run_dir(staged_or_run_dir);  // a staged run's model is its last stage's
   const std::string cfg_path = (fs::path(run_dir) / "config.json").string();
   const json run = load_json_file(cfg_path);
   const TrainConfig cfg = train_config_from_json(run, cfg_path);

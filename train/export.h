@@ -8,7 +8,7 @@
 namespace tddm::train {
 
 // Exports the run's latest checkpoint, or with step > 0 the kept checkpoints/step-<step>.h5
-// (log.keep_every). Returns the exported step.
+// (log.keep_every). A staged run (train/stages.h) exports its last stage. Returns the exported step.
 int64_t export_model_folder(const std::string& run_dir, const std::string& out_dir, int64_t step = 0);
 
 }  // namespace tddm::train

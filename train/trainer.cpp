@@ -167,6 +167,8 @@ RunData load_run_data(const std::string& path) {
 
 Trainer::~Trainer() = default;
 
+int64_t Trainer::step() const { return impl_->state.step; }
+
 TrainResult Trainer::run(int64_t stop_after) {
   Impl& s = *impl_;
   auto& store = model_->params().store();

@@ -56,6 +56,8 @@ class Trainer {
   // The model after construction (weights restored when resuming); exposed for tests.
   nn::TddmModel& model() { return *model_; }
   const std::vector<float>& ema() const { return ema_; }
+  // Steps trained so far (restored when resuming).
+  int64_t step() const;
 
  private:
   struct Impl;
