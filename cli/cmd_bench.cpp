@@ -164,13 +164,17 @@ void print_comm(const bench::CommBench& b) {
   if (dist::world().rank != 0) return;
   std::printf("ordered gradient sum (dist::ordered_shard_sum), %d ranks, %s; %s\n", b.ranks, b.transport.c_str(),
               bench::cpu_model().c_str());
-  std::printf("model constants, measured apart: latency %.2f us, %.2f GB/s point to point (ping-pong), memory %.2f GB/s (memcpy)\n",
-              b.model.alpha_s * 1e6, b.model.beta_s_per_byte > 0 ? 1e-9 / b.model.beta_s_per_byte : 0.0,
-              b.model.gamma_s_per_byte > 0 ? 1e-9 / b.model.gamma_s_per_byte : 0.0);
-  std::printf("%12s %16s %13s %10s %8s\n", "floats", "wire bytes/rank", "measured ms", "model ms", "ratio");
+  std::printf("measured apart: latency %.2f us, %.2f GB/s point to point at 16 MB (ping-pong), memory %.2f GB/s at 64 MB "
+              "(memcpy)\n",
+              b.latency_s * 1e6, b.large_bandwidth_gb_per_s, b.dram_gb_per_s);
+  std::printf("model per row: K-1 pairwise exchanges (both ranks sending at once) of each collective's size + the "
+              "memory passes at the memcpy speed of that working set\n");
+  std::printf("%12s %16s %13s %10s %8s %12s %12s %10s\n", "floats", "wire bytes/rank", "measured ms", "model ms", "ratio",
+              "a2a xchg ms", "gather xchg", "mem GB/s");
   for (const auto& r : b.rows)
-    std::printf("%12lld %16.0f %13.3f %10.3f %8.2f\n", (long long)r.floats, r.bytes_per_rank, r.measured_ms, r.model_ms,
-                r.model_ms > 0 ? r.measured_ms / r.model_ms : 0.0);
+    std::printf("%12lld %16.0f %13.3f %10.3f %8.2f %12.3f %12.3f %10.2f\n", (long long)r.floats, r.bytes_per_rank, r.measured_ms,
+                r.model_ms, r.model_ms > 0 ? r.measured_ms / r.model_ms : 0.0, r.exchange_a2a_ms, r.exchange_ag_ms,
+                r.memory_gb_per_s);
   if (b.cluster.empty()) return;
   std::printf("\npredicted: the paper model, batch 320, 500 epochs of 200 k scenarios (TDDM-spec), one shard per rank\n");
   std::printf("%6s %8s %9s %10s %12s %10s %14s\n", "ranks", "Gbit/s", "alpha us", "comm ms", "compute ms", "step ms",

@@ -88,6 +88,14 @@ Session::Session(int* argc, char*** argv) {
   MPI_Comm_rank(MPI_COMM_WORLD, &g_world.rank);
   MPI_Comm_size(MPI_COMM_WORLD, &g_world.size);
   g_world.mpi = true;
+  // Ranks on this machine share its cores: unless OMP_NUM_THREADS says otherwise, each rank's default
+  // ("all cores", threads = 0) is its share, so that 2 ranks on 2 cores do not run 4 spinning threads.
+  MPI_Comm node;
+  MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, g_world.rank, MPI_INFO_NULL, &node);
+  MPI_Comm_size(node, &g_world.local_size);
+  MPI_Comm_free(&node);
+  if (!std::getenv("OMP_NUM_THREADS"))
+    omp_set_num_threads(std::max(1, omp_get_num_procs() / std::max(1, g_world.local_size)));
   std::snprintf(g_term_message, sizeof g_term_message,
                 "tddm: error: rank %d of %d: ended by the launcher (another rank of the job failed or was killed)\n",
                 g_world.rank, g_world.size);
@@ -193,51 +201,63 @@ void ordered_shard_sum(const std::vector<const float*>& local, int first_shard, 
   const int me = g_world.rank;
   const int64_t mine = slice_begin(me + 1) - slice_begin(me);
   // Send: for each destination q, this rank's L shards' slice q, shard after shard.
-  std::vector<float> send(size_t(n) * size_t(L)), recv(size_t(mine) * size_t(S));
+  // Buffers kept between calls (only the main thread calls MPI): a fresh 2 x 18 MB each step of the
+  // paper model costs page faults and zeroing comparable to the exchange itself.
+  static std::vector<float> send_buffer, recv_buffer, summed_buffer;
+  auto at_least = [](std::vector<float>& v, size_t size) {
+    if (v.size() < size) v.resize(size);
+    return v.data();
+  };
+  // One shard per rank (the usual cluster layout) is already laid out slice after slice in
+  // destination order: it is sent as it is, without the packing copy.
+  float* send = L == 1 ? nullptr : at_least(send_buffer, size_t(n) * size_t(L));
+  float* recv = at_least(recv_buffer, size_t(mine) * size_t(S));
+  float* summed = at_least(summed_buffer, size_t(mine));
   std::vector<int> send_counts(static_cast<size_t>(K)), send_offsets(static_cast<size_t>(K)), recv_counts(static_cast<size_t>(K)), recv_offsets(static_cast<size_t>(K));
   size_t at = 0;
   for (int q = 0; q < K; ++q) {
     const int64_t b = slice_begin(q), len = slice_begin(q + 1) - b;
     send_offsets[q] = as_count(at, "ordered_shard_sum");
-    for (int l = 0; l < L; ++l, at += size_t(len)) std::memcpy(send.data() + at, local[size_t(l)] + b, size_t(len) * sizeof(float));
+    if (send)
+      for (int l = 0; l < L; ++l) std::memcpy(send + at + size_t(l) * size_t(len), local[size_t(l)] + b, size_t(len) * sizeof(float));
+    else
+      send_offsets[q] = as_count(size_t(b), "ordered_shard_sum");
+    at += size_t(len) * size_t(L);
     send_counts[q] = as_count(size_t(len) * size_t(L), "ordered_shard_sum");
     recv_counts[q] = as_count(size_t(mine) * size_t(L), "ordered_shard_sum");
     recv_offsets[q] = as_count(size_t(q) * size_t(mine) * size_t(L), "ordered_shard_sum");
   }
-  check_mpi(MPI_Alltoallv(send.data(), send_counts.data(), send_offsets.data(), MPI_FLOAT, recv.data(), recv_counts.data(),
+  check_mpi(MPI_Alltoallv(send ? send : local[0], send_counts.data(), send_offsets.data(), MPI_FLOAT, recv, recv_counts.data(),
                           recv_offsets.data(), MPI_FLOAT, MPI_COMM_WORLD),
             "MPI_Alltoallv");
   // recv holds, source rank after source rank, each of its shards' slice `me`: shard order, since
   // ranks own consecutive blocks of shards in rank order.
-  std::vector<float> summed(static_cast<size_t>(mine));
-  sum_in_shard_order(S, mine, [&](int s) { return recv.data() + size_t(s) * size_t(mine); }, summed.data());
+  sum_in_shard_order(S, mine, [&](int s) { return recv + size_t(s) * size_t(mine); }, summed);
   std::vector<int> counts(static_cast<size_t>(K)), offsets(static_cast<size_t>(K));
   for (int q = 0; q < K; ++q)
     counts[q] = as_count(size_t(slice_begin(q + 1) - slice_begin(q)), "ordered_shard_sum"),
     offsets[q] = as_count(size_t(slice_begin(q)), "ordered_shard_sum");
-  check_mpi(MPI_Allgatherv(summed.data(), counts[size_t(me)], MPI_FLOAT, out, counts.data(), offsets.data(), MPI_FLOAT,
+  check_mpi(MPI_Allgatherv(summed, counts[size_t(me)], MPI_FLOAT, out, counts.data(), offsets.data(), MPI_FLOAT,
                            MPI_COMM_WORLD),
             "MPI_Allgatherv");
 #endif
 }
 
-double pingpong_seconds(size_t bytes, int reps) {
-  TDDM_CHECK(g_world.size >= 2, "pingpong: needs 2 ranks or more (run under mpirun)");
-  std::vector<char> buf(std::max<size_t>(bytes, 1));
+namespace {
+
+// Median seconds of `reps` rounds of round(buffer, n) between ranks 0 and 1 (after one warm-up
+// round; the other ranks wait), broadcast to every rank.
+template <class Round>
+double timed_rounds(size_t bytes, int reps, double per_round, Round round) {
+  std::vector<char> buf(2 * std::max<size_t>(bytes, 1));
   std::vector<double> times;
 #ifdef TDDM_WITH_MPI
   const int n = as_count(bytes, "pingpong");
-  for (int r = 0; r < reps + 1; ++r) {  // the first round warms the connection up
+  for (int r = 0; r < reps + 1; ++r) {
     check_mpi(MPI_Barrier(MPI_COMM_WORLD), "MPI_Barrier");
     const double t0 = MPI_Wtime();
-    if (g_world.rank == 0) {
-      check_mpi(MPI_Send(buf.data(), n, MPI_BYTE, 1, 7, MPI_COMM_WORLD), "MPI_Send");
-      check_mpi(MPI_Recv(buf.data(), n, MPI_BYTE, 1, 7, MPI_COMM_WORLD, MPI_STATUS_IGNORE), "MPI_Recv");
-    } else if (g_world.rank == 1) {
-      check_mpi(MPI_Recv(buf.data(), n, MPI_BYTE, 0, 7, MPI_COMM_WORLD, MPI_STATUS_IGNORE), "MPI_Recv");
-      check_mpi(MPI_Send(buf.data(), n, MPI_BYTE, 0, 7, MPI_COMM_WORLD), "MPI_Send");
-    }
-    if (r > 0) times.push_back((MPI_Wtime() - t0) / 2);
+    if (g_world.rank < 2) round(buf.data(), n);
+    if (r > 0) times.push_back((MPI_Wtime() - t0) * per_round);
   }
   double t = 0;
   if (g_world.rank == 0) {
@@ -247,9 +267,41 @@ double pingpong_seconds(size_t bytes, int reps) {
   check_mpi(MPI_Bcast(&t, 1, MPI_DOUBLE, 0, MPI_COMM_WORLD), "MPI_Bcast");
   return t;
 #else
-  (void)reps;
+  (void)reps, (void)per_round, (void)round;
   return 0;
 #endif
+}
+
+}  // namespace
+
+double pingpong_seconds(size_t bytes, int reps) {
+  TDDM_CHECK(g_world.size >= 2, "pingpong: needs 2 ranks or more (run under mpirun)");
+  return timed_rounds(bytes, reps, 0.5, [](char* buf, int n) {
+#ifdef TDDM_WITH_MPI
+    if (g_world.rank == 0) {
+      check_mpi(MPI_Send(buf, n, MPI_BYTE, 1, 7, MPI_COMM_WORLD), "MPI_Send");
+      check_mpi(MPI_Recv(buf, n, MPI_BYTE, 1, 7, MPI_COMM_WORLD, MPI_STATUS_IGNORE), "MPI_Recv");
+    } else {
+      check_mpi(MPI_Recv(buf, n, MPI_BYTE, 0, 7, MPI_COMM_WORLD, MPI_STATUS_IGNORE), "MPI_Recv");
+      check_mpi(MPI_Send(buf, n, MPI_BYTE, 0, 7, MPI_COMM_WORLD), "MPI_Send");
+    }
+#else
+    (void)buf, (void)n;
+#endif
+  });
+}
+
+double exchange_seconds(size_t bytes, int reps) {
+  TDDM_CHECK(g_world.size >= 2, "exchange: needs 2 ranks or more (run under mpirun)");
+  return timed_rounds(bytes, reps, 1.0, [](char* buf, int n) {
+#ifdef TDDM_WITH_MPI
+    const int peer = 1 - g_world.rank;
+    check_mpi(MPI_Sendrecv(buf, n, MPI_BYTE, peer, 8, buf + n, n, MPI_BYTE, peer, 8, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+              "MPI_Sendrecv");
+#else
+    (void)buf, (void)n;
+#endif
+  });
 }
 
 double take_comm_seconds() {

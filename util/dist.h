@@ -17,6 +17,7 @@ namespace tddm::dist {
 
 struct Group {
   int rank = 0, size = 1;
+  int local_size = 1;  // ranks on this machine (they split its cores: see Session)
   bool mpi = false;  // MPI was initialized (started by a launcher)
 };
 
@@ -60,6 +61,9 @@ void ordered_shard_sum(const std::vector<const float*>& local, int first_shard, 
 // One-way time of a message of `bytes` between ranks 0 and 1 (median of `reps` ping-pongs; the other
 // ranks wait): the latency and bandwidth an analytic model of the collectives is built from.
 double pingpong_seconds(size_t bytes, int reps);
+// Ranks 0 and 1 send each other `bytes` at once (MPI_Sendrecv): what each step of an all-to-all or
+// all-gather does, with both directions sharing the transport (median of `reps`).
+double exchange_seconds(size_t bytes, int reps);
 
 // Seconds spent inside the collectives above since the last call (per-step communication time).
 double take_comm_seconds();
