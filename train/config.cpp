@@ -186,7 +186,7 @@ std::vector<json> checked_stages(const json& stages, const json& resolved_base, 
   for (size_t k = 0; k < stages.size(); ++k) {
     const std::string where = cat(src, ": stages[", k, "]");
     TDDM_CHECK(stages[k].is_object(), where, " must be a JSON object (keys laid over the config)");
-    for (const char* key : {"model", "out", "init", "init_new_parameters", "stages", "include"})
+    for (const char* key : {"out", "init", "stages", "include"})
       TDDM_CHECK(!stages[k].contains(key), where, ": key '", key, "' cannot change between stages (stage 1 takes the "
                  "config's; each later stage starts from the one before's weights)");
     train_config_from_json(stage_json(resolved_base, stages[k]), where);

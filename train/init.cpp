@@ -10,9 +10,6 @@ namespace tddm::train {
 
 namespace fs = std::filesystem;
 
-namespace {
-
-// The dotted path of the first key whose values differ ("" when equal).
 std::string first_difference(const json& a, const json& b, const std::string& path) {
   if (a.is_object() && b.is_object()) {
     for (auto it = a.begin(); it != a.end(); ++it) {
@@ -27,8 +24,6 @@ std::string first_difference(const json& a, const json& b, const std::string& pa
   }
   return a == b ? "" : (path.empty() ? "(root)" : path);
 }
-
-}  // namespace
 
 std::vector<std::string> init_from_model_folder(const std::string& dir, const nn::ModelConfig& config,
                                                 nn::TddmModel& model, bool new_parameters) {

@@ -12,6 +12,9 @@
 
 namespace tddm::train {
 
+// The dotted path of the first key whose values differ between two configs ("" when equal).
+std::string first_difference(const json& a, const json& b, const std::string& path = "");
+
 // Loads DIR/model.safetensors (the EMA weights of an export) into `model` after checking DIR/config.json's
 // "model" against `config`. Returns the names of the parameters left fresh (empty unless new_parameters).
 std::vector<std::string> init_from_model_folder(const std::string& dir, const nn::ModelConfig& config,

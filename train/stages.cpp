@@ -3,7 +3,9 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "nn/model.h"
 #include "train/export.h"
+#include "train/init.h"
 #include "train/prepare.h"
 #include "util/dist.h"
 #include "util/error.h"
@@ -29,6 +31,26 @@ int64_t finished_steps(const std::string& out, size_t k) {
 // exported model) would otherwise be taken for this run's progress by a later --resume.
 void clear_stage_folders(const std::string& out, size_t stages) {
   for (size_t k = 1; k <= stages; ++k) fs::remove_all(stage_dir(out, k));
+}
+
+// Before anything trains: a stage whose model differs from the one before's must grow it
+// (init_new_parameters, every tensor kept with its shape), or the run would stop hours in.
+void check_stage_models(const TrainConfig& cfg, const std::string& out) {
+  for (size_t k = 2; k <= cfg.stages.size(); ++k) {
+    const TrainConfig before = stage_config(cfg, out, k - 1), stage = stage_config(cfg, out, k);
+    const std::string diff = first_difference(stage.model.to_json(), before.model.to_json());
+    if (diff.empty()) continue;
+    const std::string where = cat("stages[", k - 1, "]");
+    TDDM_CHECK(stage.init_new_parameters, where, ": model key '", diff, "' differs from the stage before's: set "
+               "\"init_new_parameters\": true in this stage to grow that model (its tensors kept, new ones fresh)");
+    nn::TddmModel a(before.model), b(stage.model);
+    const auto& grown = b.params().store();
+    for (const auto& e : a.params().store().entries()) {
+      const auto p = grown.find(e.name);
+      TDDM_CHECK(p.valid() && grown.entry(p).shape == e.shape, where, ": the stage before's tensor '", e.name,
+                 "' is ", p.valid() ? "of another shape" : "missing", " in this stage's model (model key '", diff, "')");
+    }
+  }
 }
 
 }  // namespace
@@ -72,6 +94,7 @@ TrainResult train_run(const TrainConfig& cfg, const std::string& out, bool resum
   }
   const bool writer = dist::world().rank == 0;
   const size_t n = cfg.stages.size();
+  check_stage_models(cfg, out);
   if (!resume && writer) {
     make_dirs(out);
     clear_stage_folders(out, n);

@@ -3,7 +3,8 @@
 // own start (fresh weights or 'init'), each later stage from the exported EMA weights of the one
 // before (OUT/stage-K/model) with a fresh optimizer, EMA and schedule, exactly as `tddm train --init`
 // does. So a staged run gives the bits of the same stages run by hand, and a recipe made of a long
-// schedule and a warm restart at a lower learning rate (or a change of data) is one file.
+// schedule and a warm restart at a lower learning rate (or a change of data, or an input switched on
+// with init_new_parameters) is one file.
 #pragma once
 #include <string>
 

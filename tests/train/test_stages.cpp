@@ -1,5 +1,6 @@
 // Staged runs (train/stages.h): one config with "stages" gives the bits of its stages run by hand
-// (train, export, train --init), resumes across stage boundaries exactly, and names a bad stage key.
+// (train, export, train --init), resumes across stage boundaries exactly, names a bad stage key, and
+// lets a stage grow the model only as fine-tuning does.
 #include <filesystem>
 #include <fstream>
 
@@ -137,9 +138,9 @@ TEST(Stages, ABadStageIsNamed) {
   EXPECT_NE(e.find("stages[1]"), std::string::npos) << e;
   EXPECT_NE(e.find("steps"), std::string::npos) << e;
 
-  for (const char* key : {"model", "init", "out"}) {
+  for (const char* key : {"init", "out"}) {
     j = two_stage();
-    j["stages"][0][key] = key == std::string("model") ? json::object() : json("x");
+    j["stages"][0][key] = "x";
     e = error_of(j);
     EXPECT_NE(e.find("stages[0]"), std::string::npos) << e;
     EXPECT_NE(e.find(std::string("'") + key + "'"), std::string::npos) << e;
@@ -151,4 +152,39 @@ TEST(Stages, ABadStageIsNamed) {
   EXPECT_NE(error_of(j).find("stages[1]"), std::string::npos);
   j["stages"] = "no";
   EXPECT_NE(error_of(j).find("'stages'"), std::string::npos);
+}
+
+// A stage may change the model when it grows it (init_new_parameters): an input rule switched on
+// after a first stage (the route pose), or an ego-state token added. Checked before anything trains.
+TEST(Stages, AStageMayGrowTheModelAndIsCheckedBeforeTraining) {
+  json j = two_stage();
+  j["stages"][1]["model"] = {{"encoder", {{"ego_state_token", true}}}};
+  const std::string refused = fresh_dir("staged_grow_refused");
+  try {
+    train::train_run(train::train_config_from_json(j, "grow"), refused, false);
+    FAIL() << "a stage changed the model without init_new_parameters";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("stages[1]"), std::string::npos) << what;
+    EXPECT_NE(what.find("ego_state_token"), std::string::npos) << what;
+  }
+  EXPECT_FALSE(std::filesystem::exists(refused + "/stage-1/checkpoint.h5"));  // refused before training
+
+  j["stages"][1]["init_new_parameters"] = true;
+  const std::string grown = fresh_dir("staged_grow");
+  const train::TrainResult r = train::train_run(train::train_config_from_json(j, "grow"), grown, false);
+  EXPECT_EQ(r.steps, 20);
+  const auto first = infer::load_model_folder(grown + "/stage-1/model");
+  const auto second = infer::load_model_folder(grown + "/stage-2/model");
+  EXPECT_GT(second.model->params().store().numel(), first.model->params().store().numel());
+
+  json narrower = two_stage();
+  narrower["stages"][1]["model"] = {{"hidden", 8}};
+  narrower["stages"][1]["init_new_parameters"] = true;
+  try {
+    train::train_run(train::train_config_from_json(narrower, "narrower"), fresh_dir("staged_narrower"), false);
+    FAIL() << "a stage of another width started from the stage before";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("of another shape"), std::string::npos) << e.what();
+  }
 }
