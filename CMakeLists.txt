@@ -12,6 +12,13 @@ endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -march=native -DNDEBUG")
 set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -march=native -DNDEBUG")
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# AddressSanitizer + UndefinedBehaviorSanitizer (tools/test.sh builds the suite this way in
+# build-san with clang): any finding ends the test that made it.
+option(TDDM_SANITIZE "build with -fsanitize=address,undefined" OFF)
+if(TDDM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)

@@ -204,7 +204,8 @@ std::shared_ptr<const SceneChunk> Loader::Impl::acquire(int64_t epoch, int unit,
     cache_cv.notify_all();
   } else {
     if (!wait && it->second.loading) return nullptr;
-    cache_cv.wait(lock, [&] { return !it->second.loading; });
+    const auto& entry = it->second;  // clang 14 cannot capture the structured binding itself
+    cache_cv.wait(lock, [&] { return !entry.loading; });
   }
   if (!it->second.error.empty()) fail(it->second.error);
   return it->second.chunk;
