@@ -20,6 +20,17 @@ if(TDDM_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# libFuzzer harnesses (tests/fuzz, tools/fuzz.sh): clang only; every library gets the coverage
+# instrumentation (fuzzer-no-link), the harnesses link libFuzzer. Usually with TDDM_SANITIZE in the
+# same clang build folder (build-san), which then serves the sanitized suite and the fuzzers alike.
+option(TDDM_FUZZ "build the libFuzzer harnesses of tests/fuzz (clang)" OFF)
+if(TDDM_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "TDDM_FUZZ needs clang (CC=clang CXX=clang++), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(HDF5 REQUIRED COMPONENTS C)

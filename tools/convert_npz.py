@@ -20,6 +20,7 @@ import json
 import os
 import sys
 import zipfile
+import zlib
 
 import numpy as np
 
@@ -91,7 +92,7 @@ def read_sample(path):
                 a = npz[name]
             except ValueError as e:  # object arrays need pickle, which is refused
                 raise ConvertError(f"{path}: key '{name}' is not plain numeric data ({e})")
-            except (zipfile.BadZipFile, OSError, EOFError) as e:
+            except (zipfile.BadZipFile, zlib.error, OSError, EOFError) as e:
                 raise ConvertError(f"{path}: key '{name}' is corrupt ({e})")
             if a.shape != shape:
                 raise ConvertError(f"{path}: key '{name}' has shape {a.shape}, expected {shape}")
@@ -109,8 +110,10 @@ def read_sample(path):
         if "map_name" in npz.files and "token" in npz.files:
             try:
                 sample_id = f"{text_of(npz['map_name'])}_{text_of(npz['token'])}"
-            except ValueError:
+            except (ValueError, IndexError):
                 raise ConvertError(f"{path}: key 'map_name'/'token' is not plain text")
+            except (zipfile.BadZipFile, zlib.error, OSError, EOFError) as e:
+                raise ConvertError(f"{path}: key 'map_name'/'token' is corrupt ({e})")
         else:
             sample_id = os.path.splitext(os.path.basename(path))[0]
     return sample, sample_id

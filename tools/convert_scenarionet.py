@@ -27,6 +27,7 @@ Conversion rules (the quirks are those of ../shared/realdata/README.md):
 - scenario id "<dataset>-<scene id>" (e.g. nuscenes-scene-0061), type "unlabelled".
 """
 import argparse
+import contextlib
 import glob
 import os
 import pickle
@@ -104,7 +105,7 @@ def load_scene(path):
         with open(path, "rb") as f:
             scene = _NumpyOnlyUnpickler(f).load()
     except Exception as e:  # truncated, not a pickle, or a pickle of something else
-        raise ConvertError(f"{path}: not a ScenarioNet scene pickle ({e or type(e).__name__})")
+        raise ConvertError(f"{path}: not a ScenarioNet scene pickle ({str(e) or type(e).__name__})")
     if not isinstance(scene, dict):
         raise ConvertError(f"{path}: not a ScenarioNet scene (top level is {type(scene).__name__}, not a dict)")
     for key in ("id", "length", "metadata", "tracks", "map_features", "dynamic_map_states"):
@@ -392,28 +393,51 @@ def route_from_log(ego, lanes):
     return route
 
 
+@contextlib.contextmanager
+def section(path, key):
+    """Content of a shape the checks above do not foresee (a list where a dict belongs, a string where
+    a number does: the fuzzer's finds, tools/fuzz_converters.py) still ends in one line naming the
+    file and the part of the scene, not in a Python exception."""
+    try:
+        yield
+    except ConvertError:
+        raise
+    except (TypeError, AttributeError, KeyError, ValueError, IndexError, OverflowError) as e:
+        raise ConvertError(f"{path}: key '{key}' is malformed ({type(e).__name__}: {e})") from e
+
+
 def convert_scene(path):
     scene = load_scene(path)
-    meta = scene["metadata"]
-    dataset = str(field(path, meta, "dataset", "metadata"))
-    sdc = str(field(path, meta, "sdc_id", "metadata"))
-    T = int(scene["length"])
-    if sdc not in scene["tracks"]:
-        raise ConvertError(f"{path}: key 'tracks/{sdc}' (the ego named by metadata/sdc_id) missing")
+    with section(path, "metadata"):
+        meta = scene["metadata"]
+        dataset = str(field(path, meta, "dataset", "metadata"))
+        sdc = str(field(path, meta, "sdc_id", "metadata"))
+    with section(path, "length"):
+        T = int(scene["length"])
+    with section(path, "tracks"):
+        if sdc not in scene["tracks"]:
+            raise ConvertError(f"{path}: key 'tracks/{sdc}' (the ego named by metadata/sdc_id) missing")
     if T < 101:
         raise ConvertError(f"{path}: key 'length': {T} frames, fewer than 2 s of history + 8 s of future")
-    ego, geo = convert_ego(path, scene, sdc, T, dataset)
-    track_ids, track_types, track_states = convert_tracks(path, scene, sdc, T)
-    lanes, key_to_id = convert_lanes(path, scene, dataset)
+    with section(path, f"tracks/{sdc}"):
+        ego, geo = convert_ego(path, scene, sdc, T, dataset)
+    with section(path, "tracks"):
+        track_ids, track_types, track_states = convert_tracks(path, scene, sdc, T)
+    with section(path, "map_features"):
+        lanes, key_to_id = convert_lanes(path, scene, dataset)
     if not lanes:
         raise ConvertError(f"{path}: key 'map_features' holds no lanes (LANE_* features): the route and the lane tensors need them")
-    light_ids, light_states, stops = convert_lights_and_stops(path, scene, lanes, key_to_id, T)
-    crosswalks = [dedupe(array(path, f, "polygon", f"map_features/{k}", cols=2)[:, :2])
-                  for k, f in sorted(scene["map_features"].items()) if isinstance(f, dict) and f.get("type") == "CROSSWALK"]
+    with section(path, "dynamic_map_states"):
+        light_ids, light_states, stops = convert_lights_and_stops(path, scene, lanes, key_to_id, T)
+    with section(path, "map_features"):
+        crosswalks = [dedupe(array(path, f, "polygon", f"map_features/{k}", cols=2)[:, :2])
+                      for k, f in sorted(scene["map_features"].items()) if isinstance(f, dict) and f.get("type") == "CROSSWALK"]
+    with section(path, "route"):
+        route = route_from_log(ego, lanes)
     return {"id": f"{dataset}-{scene['id']}", "type": "unlabelled", "map_name": str(meta.get("map", dataset)),
             "num_frames": T, "sim_start_frame": 20, "sim_num_steps": min(150, T - 21), "ego": ego, "geometry": geo,
             "tracks": (track_ids, track_types, track_states), "lanes": lanes, "light_ids": light_ids,
-            "light_states": light_states, "stops": stops, "crosswalks": crosswalks, "route": route_from_log(ego, lanes)}
+            "light_states": light_states, "stops": stops, "crosswalks": crosswalks, "route": route}
 
 
 # ---- writing the scenario file (docs/scenario-format.md; data/scenario_layout.h is the C++ twin) ----

@@ -16,7 +16,8 @@ for arg in "$@"; do
 done
 
 PACKAGES=(build-essential cmake pkg-config libeigen3-dev libhdf5-dev nlohmann-json3-dev libcli11-dev libopenmpi-dev openmpi-bin
-          libgtest-dev googletest python3 python3-venv python3-pip)
+          libgtest-dev googletest python3 python3-venv python3-pip
+          clang libomp-dev libclang-rt-14-dev)  # clang: the sanitizer and fuzzer build (tools/test.sh, tools/fuzz.sh)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -88,6 +88,11 @@ json::parser_callback_t strict_keys_and_depth(const std::string& path) {
 
 json load_rec(const std::string& path, int depth, const std::function<void(json&, const std::string&)>& per_file) {
   if (depth > 16) fail(path, ": include nesting deeper than 16 (a cycle?)");
+  // A config is a regular file: a FIFO, a device or /dev/stdin named by an include would block or
+  // read without end.
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    fail(path, ": not a regular file (a config must be one)");
   std::ifstream in(path);
   if (!in) fail(path, ": cannot open config file");
   json doc;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <map>
 #include <mutex>
 #include <type_traits>
 
@@ -45,8 +46,52 @@ std::string Location::where(const std::string& name) const {
   return cat(file_, ": '", path_.empty() ? name : path_ + "/" + name, "'");
 }
 
+namespace {
+
+// Registered memory images, by the path they stand in for (register_file_image).
+struct FileImages {
+  std::mutex mutex;
+  std::map<std::string, std::vector<uint8_t>> by_path;
+};
+FileImages& file_images() {
+  static FileImages images;
+  return images;
+}
+
+// Opens a registered image through HDF5's core driver (HDF5 copies the bytes); -1 if none is.
+hid_t open_registered_image(const std::string& path) {
+  FileImages& images = file_images();
+  std::lock_guard<std::mutex> lock(images.mutex);
+  const auto it = images.by_path.find(path);
+  if (it == images.by_path.end()) return -1;
+  const std::vector<uint8_t>& bytes = it->second;
+  if (bytes.empty()) fail(path, ": not an HDF5 file (or truncated)");
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), Handle::Kind::Plist);
+  if (H5Pset_fapl_core(fapl.id(), 64 * 1024, 0) < 0 ||
+      H5Pset_file_image(fapl.id(), const_cast<uint8_t*>(bytes.data()), bytes.size()) < 0)
+    fail(path, ": cannot set up the in-memory image");
+  const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.id());
+  if (id < 0) fail(path, ": not an HDF5 file (or truncated)");
+  return id;
+}
+
+}  // namespace
+
+void register_file_image(const std::string& path, std::vector<uint8_t> bytes) {
+  FileImages& images = file_images();
+  std::lock_guard<std::mutex> lock(images.mutex);
+  images.by_path[path] = std::move(bytes);
+}
+
+void unregister_file_image(const std::string& path) {
+  FileImages& images = file_images();
+  std::lock_guard<std::mutex> lock(images.mutex);
+  images.by_path.erase(path);
+}
+
 File File::open_read(const std::string& path) {
   silence_errors();
+  if (const hid_t image = open_registered_image(path); image >= 0) return File(Handle(image, Handle::Kind::File), path);
   if (H5Fis_hdf5(path.c_str()) <= 0) {
     FILE* f = std::fopen(path.c_str(), "rb");
     if (!f) fail(path, ": cannot open (no such file or not readable)");

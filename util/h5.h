@@ -49,6 +49,12 @@ class Location {
 
 class Group;
 
+// In-memory files: after register_file_image(path, bytes), File::open_read(path) reads those bytes
+// through HDF5's core driver instead of the file system (every reader of scenes, scenarios, anchors
+// and checkpoints opens through it). The fuzzers feed their inputs this way; nothing else registers.
+void register_file_image(const std::string& path, std::vector<uint8_t> bytes);
+void unregister_file_image(const std::string& path);
+
 class File {
  public:
   // Opens read-only; throws naming the path if it is missing or not HDF5.

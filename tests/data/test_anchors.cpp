@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 
 #include <hdf5.h>
@@ -162,4 +163,26 @@ TEST(H5Strings, WrittenFixedLengthAndReadBackEitherWay) {
   EXPECT_EQ(H5Tis_variable_str(type), 0);
   EXPECT_EQ(H5Tget_size(type), values[0].size());
   H5Tclose(type), H5Dclose(ds);
+}
+
+TEST(H5Image, ARegisteredImageIsReadWithoutTheFileSystemAndCorruptOnesAreNamed) {
+  // The fuzzers hand their inputs to the readers as in-memory images under a path that does not exist.
+  const auto path = (std::filesystem::temp_directory_path() / "tddm_image_test.h5").string();
+  {
+    h5::File f = h5::File::create(path);
+    h5::write(f.root(), "values", std::vector<float>{1, 2, 3}, {3});
+  }
+  std::ifstream in(path, std::ios::binary);
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::filesystem::remove(path);
+  const std::string image = "/nonexistent/image.h5";
+  h5::register_file_image(image, bytes);
+  {
+    h5::File f = h5::File::open_read(image);
+    EXPECT_EQ(h5::read<float>(f.root(), "values"), (std::vector<float>{1, 2, 3}));
+  }
+  h5::register_file_image(image, std::vector<uint8_t>(bytes.begin(), bytes.begin() + 100));  // truncated
+  EXPECT_NE(test::error_of([&] { h5::File::open_read(image); }).find(image), std::string::npos);
+  h5::unregister_file_image(image);
+  EXPECT_NE(test::error_of([&] { h5::File::open_read(image); }).find("cannot open"), std::string::npos);
 }

@@ -93,6 +93,19 @@ TEST(Config, RepeatedKeysAndDeepNestingAreRefusedNamingTheFile) {
   }
 }
 
+TEST(Config, IncludesOfFilesThatAreNotRegularAreRefused) {
+  // Found by fuzz_config: an include naming /dev/stdin (or a FIFO) blocked the reader for ever.
+  for (const char* target : {"/dev/stdin", "/dev/zero", "/tmp"}) {
+    const auto top = write_tmp("device.json", std::string(R"({"include": ")") + target + R"("})");
+    try {
+      tddm::load_json_file(top);
+      FAIL() << "an include of " << target << " was read";
+    } catch (const tddm::Error& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string(target) + ": not a regular file"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(Files, SafeFileNameCannotLeaveItsFolder) {
   EXPECT_EQ(tddm::safe_file_name("val14-0003_left.turn"), "val14-0003_left.turn");
   EXPECT_EQ(tddm::safe_file_name("../../etc/passwd"), "_.._.._etc_passwd");
