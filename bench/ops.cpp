@@ -57,7 +57,7 @@ void bench_linear(const LinearShape& s, int threads, const TimingOptions& timing
 }
 
 void bench_attention(const AttentionShape& s, int threads, const TimingOptions& timing, std::vector<OpRow>& rows) {
-  const auto [B, T, H, D] = s;
+  const int64_t B = s.B, T = s.T, H = s.H, D = s.D;  // not a structured binding: clang 14 cannot capture one
   TDDM_CHECK(H > 0 && D % H == 0, "bench ops: attention width ", D, " is not a multiple of ", H, " heads");
   Rng rng(3);
   const int64_t dh = D / H;

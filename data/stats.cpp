@@ -1,5 +1,6 @@
 #include "data/stats.h"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 
@@ -30,12 +31,6 @@ constexpr const char* kStatsFormat = "tddm.norm_stats";
 constexpr int64_t kStatsVersion = 1;
 
 ColumnStats unit(int columns) { return {std::vector<float>(columns, 0.0f), std::vector<float>(columns, 1.0f)}; }
-
-const NormKey& norm_key(const std::string& name) {
-  for (const NormKey& k : norm_keys())
-    if (k.name == name) return k;
-  fail("normalization: '", name, "' is not a normalized key");
-}
 
 bool all_zero(const float* row, int n) {
   for (int i = 0; i < n; ++i)
@@ -104,6 +99,14 @@ json NormStats::to_json() const {
 }
 
 NormStats NormStats::from_json(const json& j, const std::string& where) {
+  try {
+    return from_json_checked(j, where);
+  } catch (const json::exception& e) {  // a value of the wrong JSON type (a string for num_samples, ...)
+    fail(where, ": ", e.what());
+  }
+}
+
+NormStats NormStats::from_json_checked(const json& j, const std::string& where) {
   TDDM_CHECK(j.is_object(), where, ": not a JSON object");
   const std::set<std::string> known = {"format", "version", "source", "num_samples", "keys", "trajectory"};
   for (auto it = j.begin(); it != j.end(); ++it) TDDM_CHECK(known.count(it.key()), where, ": unknown key '", it.key(), "'");
@@ -113,7 +116,10 @@ NormStats NormStats::from_json(const json& j, const std::string& where) {
   s.source = j.value("source", "");
   s.num_samples = j.value("num_samples", int64_t(0));
   TDDM_CHECK(j.contains("keys") && j["keys"].is_object(), where, ": key 'keys' missing");
-  for (auto it = j["keys"].begin(); it != j["keys"].end(); ++it) norm_key(it.key());  // unknown names fail
+  for (auto it = j["keys"].begin(); it != j["keys"].end(); ++it) {
+    const bool known_key = std::any_of(norm_keys().begin(), norm_keys().end(), [&](const NormKey& k) { return k.name == it.key(); });
+    TDDM_CHECK(known_key, where, ": key 'keys.", it.key(), "' is not a normalized key");
+  }
   for (const NormKey& k : norm_keys()) {
     TDDM_CHECK(j["keys"].contains(k.name), where, ": key 'keys.", k.name, "' missing");
     s.keys[k.name] = column_stats_from(j["keys"][k.name], k.columns, cat(where, ": key 'keys.", k.name, "'"));
@@ -127,7 +133,7 @@ NormStats NormStats::load(const std::string& path) {
   json j;
   try {
     j = json::parse(read_text(path));
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse errors, and numbers beyond double (out_of_range)
     fail(path, ": not valid JSON (", e.what(), ")");
   }
   return from_json(j, path);

@@ -42,7 +42,7 @@ class NormStats {
   // Mean 0, std 1 everywhere: batches carry raw values.
   static NormStats identity();
 
-  static NormStats from_json(const json& j, const std::string& where);
+  static NormStats from_json(const json& j, const std::string& where);  // errors name `where`
   json to_json() const;
   static NormStats load(const std::string& path);
   void save(const std::string& path) const;  // atomic
@@ -55,6 +55,9 @@ class NormStats {
   // n poses (x, y, heading) -> n x (x, y, cos, sin) normalized, and back (heading = atan2(sin, cos)).
   void normalize_trajectory(const float* xyh, size_t n, float* out) const;
   void denormalize_trajectory(const float* in, size_t n, float* xyh) const;
+
+ private:
+  static NormStats from_json_checked(const json& j, const std::string& where);
 };
 
 // Statistics of the continuous columns over every sample of the files (padding rows ignored);

@@ -34,7 +34,7 @@ json read_header(const std::string& path, std::ifstream& in, uint64_t& data_star
   data_start = 8 + len;
   try {
     return json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse errors, and numbers beyond double (out_of_range)
     fail(path, ": corrupt safetensors header: ", e.what());
   }
 }

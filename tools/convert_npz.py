@@ -19,8 +19,6 @@ import glob
 import json
 import os
 import sys
-import zipfile
-import zlib
 
 import numpy as np
 
@@ -50,7 +48,11 @@ OPTIONAL = {"ego_agent_past"}
 
 
 class ConvertError(Exception):
-    """One line naming the file and the key."""
+    """One line naming the file and the key (whitespace runs, newlines included, become one space:
+    numpy's and zipfile's own messages can span lines)."""
+
+    def __init__(self, message):
+        super().__init__(" ".join(str(message).split()))
 
 
 def text_of(value):
@@ -90,10 +92,12 @@ def read_sample(path):
                 if declared != shape:  # checked before the read: a header may declare 10^11 rows
                     raise ConvertError(f"{path}: key '{name}' has shape {declared}, expected {shape}")
                 a = npz[name]
+            except ConvertError:
+                raise
             except ValueError as e:  # object arrays need pickle, which is refused
                 raise ConvertError(f"{path}: key '{name}' is not plain numeric data ({e})")
-            except (zipfile.BadZipFile, zlib.error, OSError, EOFError) as e:
-                raise ConvertError(f"{path}: key '{name}' is corrupt ({e})")
+            except Exception as e:  # zipfile and numpy raise many kinds on a damaged member
+                raise ConvertError(f"{path}: key '{name}' is corrupt ({type(e).__name__}: {e})")
             if a.shape != shape:
                 raise ConvertError(f"{path}: key '{name}' has shape {a.shape}, expected {shape}")
             if is_bool:
@@ -112,8 +116,8 @@ def read_sample(path):
                 sample_id = f"{text_of(npz['map_name'])}_{text_of(npz['token'])}"
             except (ValueError, IndexError):
                 raise ConvertError(f"{path}: key 'map_name'/'token' is not plain text")
-            except (zipfile.BadZipFile, zlib.error, OSError, EOFError) as e:
-                raise ConvertError(f"{path}: key 'map_name'/'token' is corrupt ({e})")
+            except Exception as e:  # a damaged member, as above
+                raise ConvertError(f"{path}: key 'map_name'/'token' is corrupt ({type(e).__name__}: {e})")
         else:
             sample_id = os.path.splitext(os.path.basename(path))[0]
     return sample, sample_id

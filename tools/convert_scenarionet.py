@@ -52,7 +52,11 @@ DEFAULT_HALF_WIDTH = 1.75
 
 
 class ConvertError(Exception):
-    """One line naming the file and the key."""
+    """One line naming the file and the key (whitespace runs, newlines included, become one space: a
+    key may be a numpy array's repr, and library messages can span lines)."""
+
+    def __init__(self, message):
+        super().__init__(" ".join(str(message).split()))
 
 
 # ---- reading pickles safely ----

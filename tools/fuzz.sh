@@ -48,7 +48,7 @@ if [ ! -x "$BIN" ]; then
 fi
 
 LOG=$WORK/last.log
-count_findings() { ls "$WORK"/crash-* "$WORK"/leak-* "$WORK"/timeout-* "$WORK"/oom-* 2>/dev/null | wc -l; }
+count_findings() { { ls "$WORK"/crash-* "$WORK"/leak-* "$WORK"/timeout-* "$WORK"/oom-* 2>/dev/null || true; } | wc -l; }
 before=$(count_findings)
 # One thread: the readers' own parallel loops (OpenMP) would only add noise to the coverage signal.
 set +e

@@ -37,7 +37,13 @@ if [ "$SANITIZE" = 1 ]; then
   #   mpi_*: OpenMPI's own allocations at MPI_Init and MPI_Finalize are reported by LeakSanitizer
   #          (inside libmpi and libpmix, not ours), and no suppression files are used.
   #   pytorch_roundtrip: needs PyTorch, which CI does not install (it skips in stage 1 too).
-  SANITIZE_SKIP='^(mpi_.*|pytorch_roundtrip)$'
+  #   ParallelForOrdered.ReportsTheLowestFailingIndexWhateverTheThreads: LeakSanitizer reports 4.3 kB
+  #          allocated inside LLVM 14.0.6's libomp (__kmp_fork_call -> ___kmp_allocate) as the test
+  #          switches between teams of 1, 2, 3 and 8 threads; every frame below our call is libomp's.
+  #   ShippedModels.EveryFolderLoadsAndPlansItsCheckSceneAsCommitted: its committed plans are gcc -O3's
+  #          floating-point results; clang -O2 rounds differently (by up to 0.84 m at 8 s), which is not
+  #          a memory or UB finding. Every other ShippedModels test runs.
+  SANITIZE_SKIP='^(mpi_.*|pytorch_roundtrip|ParallelForOrdered\.ReportsTheLowestFailingIndexWhateverTheThreads|ShippedModels\.EveryFolderLoadsAndPlansItsCheckSceneAsCommitted)$'
   stage "sanitizer build (clang, ASan + UBSan)"
   if [ ! -f build-san/CMakeCache.txt ]; then
     CC=clang CXX=clang++ cmake -S . -B build-san -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTDDM_SANITIZE=ON -DTDDM_FUZZ=ON \

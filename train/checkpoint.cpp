@@ -92,7 +92,7 @@ json checkpoint_config(const std::string& path) {
   h5::File f = h5::File::open_read(path);
   try {
     return json::parse(h5::attr_string(f.root(), "config"));
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse errors, and numbers beyond double (out_of_range)
     fail(path, ": corrupt config in checkpoint: ", e.what());
   }
 }

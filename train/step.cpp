@@ -62,7 +62,9 @@ std::pair<int, int> ShardedStep::rank_part(int batch_size) const {
 StepResult ShardedStep::run(const data::SceneBatch& part, int batch_size, uint64_t seed, int64_t step) {
   const int S = shards_, L = int(tapes_.size()), B = batch_size;
   TDDM_CHECK(B >= S, "train: a batch of ", B, " samples cannot fill ", S, " shards");
-  const auto [offset, part_end] = rank_part(B);
+  // Plain variables, not a structured binding: clang 14 (the sanitizer build) cannot capture a binding.
+  const auto part_range = rank_part(B);
+  const int offset = part_range.first, part_end = part_range.second;
   TDDM_CHECK(part.size == part_end - offset, "train: this rank's part holds ", part.size, " samples, its shards need ",
              part_end - offset);
   const auto& cfg = model_.config();

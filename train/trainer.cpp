@@ -35,9 +35,15 @@ void truncate_metrics(const std::string& path, int64_t step) {
   if (!file_exists(path)) return;
   std::istringstream in(read_text(path));
   std::string line, kept;
-  while (std::getline(in, line)) {
+  for (int64_t number = 1; std::getline(in, line); ++number) {
     if (line.empty()) continue;
-    if (json::parse(line).value("step", int64_t(0)) <= step) kept += line + "\n";
+    json j;
+    try {
+      j = json::parse(line);
+    } catch (const json::exception& e) {
+      fail(path, ": line ", number, " is not JSON (", e.what(), ")");
+    }
+    if (j.value("step", int64_t(0)) <= step) kept += line + "\n";
   }
   write_text_atomic(path, kept);
 }

@@ -98,7 +98,7 @@ json load_rec(const std::string& path, int depth, const std::function<void(json&
   json doc;
   try {
     doc = json::parse(in, strict_keys_and_depth(path), true, /*ignore_comments=*/true);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse errors, and numbers beyond double (out_of_range)
     fail(path, ": invalid JSON: ", e.what());
   }
   if (!doc.is_object()) fail(path, ": a config file must hold a JSON object");
@@ -151,6 +151,8 @@ void apply_override(json& config, const std::string& assignment) {
     value = json::parse(text);
   } catch (const json::parse_error&) {
     value = text;
+  } catch (const json::exception& e) {  // a number beyond double: an error, not a string
+    fail("override '", assignment, "': ", e.what());
   }
   json* node = &config;
   std::stringstream parts(key);

@@ -98,7 +98,10 @@ TEST(Stats, JsonRoundTripAndBadFiles) {
   err = bad([](json& k) { k["extra"] = 1; });
   EXPECT_NE(err.find("unknown key 'extra'"), std::string::npos) << err;
   err = bad([](json& k) { k["keys"]["lanez"] = k["keys"]["lanes"]; });
-  EXPECT_NE(err.find("'lanez' is not a normalized key"), std::string::npos) << err;
+  EXPECT_NE(err.find("'keys.lanez' is not a normalized key"), std::string::npos) << err;
+  EXPECT_NE(err.find(path), std::string::npos) << err;  // found by fuzz_model_folder: it named no file
+  err = bad([](json& k) { k["num_samples"] = "many"; });  // a wrong JSON type: named, not nlohmann's bare text
+  EXPECT_NE(err.find(path), std::string::npos) << err;
   { std::ofstream(path) << "{not json"; }
   EXPECT_NE(error_of([&] { NormStats::load(path); }).find("not valid JSON"), std::string::npos);
   std::filesystem::remove(path);

@@ -146,7 +146,7 @@ TEST(Stages, ABadStageIsNamed) {
     EXPECT_NE(e.find(std::string("'") + key + "'"), std::string::npos) << e;
   }
   j = two_stage();
-  j["stages"] = {kSecondStage};
+  j["stages"] = json::array({kSecondStage});  // not {x}: a one-element brace list of a json is a copy under clang
   EXPECT_NE(error_of(j).find("one stage"), std::string::npos);
   j["stages"] = {json::object(), 3};
   EXPECT_NE(error_of(j).find("stages[1]"), std::string::npos);

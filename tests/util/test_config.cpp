@@ -106,6 +106,30 @@ TEST(Config, IncludesOfFilesThatAreNotRegularAreRefused) {
   }
 }
 
+TEST(Config, NumbersBeyondDoubleAreNamedErrors) {
+  // Found by fuzz_config: nlohmann's out_of_range (406) escaped as an exception naming no file.
+  const auto path = write_tmp("overflow.json", R"({"steps": 88.8988887E7777})");
+  try {
+    tddm::load_json_file(path);
+    FAIL() << "a number beyond double was read";
+  } catch (const tddm::Error& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+  }
+  nlohmann::json config = nlohmann::json::object();
+  try {
+    tddm::apply_override(config, "steps=1e999");
+    FAIL() << "an override beyond double was applied";
+  } catch (const tddm::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("steps=1e999"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Error, MessagesStayOneLineWhateverTheyQuote) {
+  // Found by fuzz_checkpoint: a parameter name read from a corrupt file held a newline.
+  const tddm::Error e(std::string("f.h5: parameter 'enc\nod\x01" "e' unknown"));
+  EXPECT_STREQ(e.what(), "f.h5: parameter 'enc\\nod\\x01e' unknown");
+}
+
 TEST(Files, SafeFileNameCannotLeaveItsFolder) {
   EXPECT_EQ(tddm::safe_file_name("val14-0003_left.turn"), "val14-0003_left.turn");
   EXPECT_EQ(tddm::safe_file_name("../../etc/passwd"), "_.._.._etc_passwd");
