@@ -25,15 +25,7 @@ fs::path folder() {
     nn::TddmModel model(cfg);
     model.initialize(1);
     nn::save_safetensors((d / "model.safetensors").string(), model.params().store(), {{"config", cfg.to_json().dump()}});
-    data::Anchors anchors;
-    anchors.k = cfg.decoder.anchors;
-    anchors.metres.assign(size_t(anchors.k) * 80 * 4, 0.0f);
-    for (int a = 0; a < anchors.k; ++a)
-      for (int t = 0; t < 80; ++t) {
-        float* p = &anchors.metres[(size_t(a) * 80 + t) * 4];
-        p[0] = 0.5f * float(t + 1) * float(a + 1), p[2] = 1.0f;  // straight, a speed per anchor
-      }
-    anchors.sizes.assign(size_t(anchors.k), 1);
+    const data::Anchors anchors = fuzz::straight_anchors(cfg.decoder.anchors);
     anchors.save((d / "anchors.h5").string());
     return d;
   }();

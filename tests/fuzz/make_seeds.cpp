@@ -38,15 +38,7 @@ int main(int argc, char** argv) {
   train::save_checkpoint((out / "checkpoint" / "tiny.h5").string(), model, model.params().store().values(), adam,
                          state, {{"steps", 10}, {"model", cfg.to_json()}});
 
-  data::Anchors anchors;
-  anchors.k = cfg.decoder.anchors;
-  anchors.metres.assign(size_t(anchors.k) * 80 * 4, 0.0f);
-  for (int a = 0; a < anchors.k; ++a)
-    for (int t = 0; t < 80; ++t) {
-      float* p = &anchors.metres[(size_t(a) * 80 + t) * 4];
-      p[0] = 0.5f * float(t + 1) * float(a + 1), p[2] = 1.0f;
-    }
-  anchors.sizes.assign(size_t(anchors.k), 1);
+  const data::Anchors anchors = fuzz::straight_anchors(cfg.decoder.anchors);
   anchors.save((out / "anchors" / "tiny.h5").string());
 
   const json folder_config = {{"format_version", nn::kModelFolderVersion},
