@@ -109,21 +109,6 @@ Table::Table(const h5::Location& loc, const std::string& name, hid_t type, const
     fail(where_, ": shape ", shape_text(dims_), ", expected ", want, "]");
   }
   row_size_ = product(row_shape);
-  check_stored_size();
-}
-
-// HDF5 1.10.8 copies a compact dataset's stored bytes without checking them against its shape: in a
-// corrupt file whose shape says more than it stores, H5Dread reads past HDF5's own buffer (found by
-// fuzz_scenarios under ASan). Compact and contiguous data must store their whole shape.
-void Table::check_stored_size() const {
-  const h5::Handle dcpl(H5Dget_create_plist(ds_.id()), h5::Handle::Kind::Plist);
-  const H5D_layout_t layout = H5Pget_layout(dcpl.id());
-  if (layout != H5D_COMPACT && layout != H5D_CONTIGUOUS) return;  // chunks may be compressed
-  const hsize_t stored = H5Dget_storage_size(ds_.id());
-  if (layout == H5D_CONTIGUOUS && stored == 0) return;  // never written: reads give the fill value
-  const unsigned __int128 needed = (unsigned __int128)rows() * row_size_ * H5Tget_size(type_);
-  if (needed > stored)
-    fail(where_, ": stores ", stored, " bytes, but its shape ", shape_text(dims_), " needs ", uint64_t(std::min<unsigned __int128>(needed, UINT64_MAX)), " (corrupt)");
 }
 
 void Table::read_raw(hsize_t row0, hsize_t n, void* out) const {

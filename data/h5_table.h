@@ -112,8 +112,6 @@ class Table {
 
  private:
   Table(const h5::Location& loc, const std::string& name, hid_t type, const char* dtype, const h5::Dims& row_shape);
-  void check_stored_size() const;
-
   h5::Handle ds_;
   hid_t type_ = -1;
   std::string where_;
