@@ -5,7 +5,7 @@
 #include <sstream>
 
 #include "train/trainer.h"
-#include "util/error.h"
+#include "util/config.h"
 #include "util/files.h"
 
 namespace tddm::train {
@@ -61,12 +61,7 @@ void plot_metrics(const std::string& metrics_jsonl, const std::string& svg_path)
   std::string line;
   for (int64_t number = 1; std::getline(in, line); ++number) {
     if (line.empty()) continue;
-    json j;
-    try {
-      j = json::parse(line);
-    } catch (const json::exception& e) {
-      fail(metrics_jsonl, ": line ", number, " is not JSON (", e.what(), ")");
-    }
+    const json j = parse_json_line(line, metrics_jsonl, number);
     const double step = j.value("step", 0.0);
     if (j.contains("train_loss")) train.points.push_back({step, j["train_loss"].get<double>()});
     if (j.contains("val_loss")) val.points.push_back({step, j["val_loss"].get<double>()});

@@ -15,6 +15,7 @@
 #include "train/checkpoint.h"
 #include "train/init.h"
 #include "train/step.h"
+#include "util/config.h"
 #include "util/dist.h"
 #include "util/error.h"
 #include "util/files.h"
@@ -37,13 +38,7 @@ void truncate_metrics(const std::string& path, int64_t step) {
   std::string line, kept;
   for (int64_t number = 1; std::getline(in, line); ++number) {
     if (line.empty()) continue;
-    json j;
-    try {
-      j = json::parse(line);
-    } catch (const json::exception& e) {
-      fail(path, ": line ", number, " is not JSON (", e.what(), ")");
-    }
-    if (j.value("step", int64_t(0)) <= step) kept += line + "\n";
+    if (parse_json_line(line, path, number).value("step", int64_t(0)) <= step) kept += line + "\n";
   }
   write_text_atomic(path, kept);
 }

@@ -124,6 +124,14 @@ json load_rec(const std::string& path, int depth, const std::function<void(json&
 
 json load_json_file(const std::string& path) { return load_rec(path, 0, {}); }
 
+json parse_json_line(const std::string& line, const std::string& path, int64_t number) {
+  try {
+    return json::parse(line);
+  } catch (const json::exception& e) {  // parse errors, and numbers beyond double (out_of_range)
+    fail(path, ": line ", number, " is not JSON (", e.what(), ")");
+  }
+}
+
 json load_json_file(const std::string& path, const std::function<void(json&, const std::string&)>& per_file) {
   return load_rec(path, 0, per_file);
 }

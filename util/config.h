@@ -4,6 +4,7 @@
 #pragma once
 #include <nlohmann/json.hpp>
 
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -18,6 +19,9 @@ json load_json_file(const std::string& path);
 // The same, with per_file(doc, its path) applied to each file's own keys before they are merged (so
 // that paths inside a file can be resolved relative to it).
 json load_json_file(const std::string& path, const std::function<void(json&, const std::string&)>& per_file);
+
+// One line of a JSON-lines file (metrics.jsonl): a bad line is an error naming the file and line.
+json parse_json_line(const std::string& line, const std::string& path, int64_t number);
 
 // Parses "a.b.c=value": value is read as JSON when it parses (numbers, true, [1,2]), else as a string.
 void apply_override(json& config, const std::string& assignment);

@@ -130,6 +130,16 @@ TEST(Error, MessagesStayOneLineWhateverTheyQuote) {
   EXPECT_STREQ(e.what(), "f.h5: parameter 'enc\\nod\\x01e' unknown");
 }
 
+TEST(Config, ABadJsonLineNamesTheFileAndLine) {
+  EXPECT_EQ(tddm::parse_json_line(R"({"step": 3})", "m.jsonl", 1).value("step", 0), 3);
+  try {
+    tddm::parse_json_line(R"({"step": 3)", "m.jsonl", 7);
+    FAIL() << "a torn line was read";
+  } catch (const tddm::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("m.jsonl: line 7 is not JSON"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Files, SafeFileNameCannotLeaveItsFolder) {
   EXPECT_EQ(tddm::safe_file_name("val14-0003_left.turn"), "val14-0003_left.turn");
   EXPECT_EQ(tddm::safe_file_name("../../etc/passwd"), "_.._.._etc_passwd");
