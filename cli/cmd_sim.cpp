@@ -1,6 +1,7 @@
 // tddm simulate: closed-loop evaluation of a planner over a scenario file (nuPlan's CLS rules).
 // tddm split: a benchmark split rebuilt from its spec in experiments/splits (world/split.h).
 #include <cstdio>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,7 @@ struct SimulateArgs {
   std::string planner, model, scenarios, mode = "nr", out;
   int jobs = 0;
   size_t limit = 0;
+  std::string only;  // comma-separated scenario ids; empty = all
   int renders = 10;
   std::vector<std::string> overrides;
 };
@@ -44,7 +46,13 @@ void run_simulate(const SimulateArgs& a) {
   make_planner(a.planner, planner_args);  // fail early on an unknown planner or a bad override
   data::ScenarioFile file(a.scenarios);
   std::vector<size_t> indices;
-  for (size_t i = 0; i < file.size() && (a.limit == 0 || i < a.limit); ++i) indices.push_back(i);
+  std::istringstream ids(a.only);
+  for (std::string id; std::getline(ids, id, ',');) {
+    const int64_t i = file.index_of(id);
+    TDDM_CHECK(i >= 0, "--only: no scenario '", id, "' in ", a.scenarios);
+    indices.push_back(size_t(i));
+  }
+  for (size_t i = 0; a.only.empty() && i < file.size() && (a.limit == 0 || i < a.limit); ++i) indices.push_back(i);
   make_dirs(a.out);
 
   sim::EvaluationOptions options;
@@ -123,6 +131,7 @@ void add_sim_commands(CLI::App& app) {
   cmd->add_option("--out", sim_args.out, "output directory")->required();
   cmd->add_option("--jobs", sim_args.jobs, "worker threads (0 = all cores)");
   cmd->add_option("--limit", sim_args.limit, "only the first N scenarios (0 = all)");
+  cmd->add_option("--only", sim_args.only, "only these scenario ids (comma-separated), in this order");
   cmd->add_option("--renders", sim_args.renders, "SVG renders (and ego-state CSVs) of the N worst scenarios");
   cmd->add_option("overrides", sim_args.overrides, "planner config overrides key=value");
   cmd->callback([] { run_simulate(sim_args); });

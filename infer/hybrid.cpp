@@ -29,6 +29,9 @@ nlohmann::json HybridParams::defaults() {
           {"model_score_weight", d.model_score_weight},
           {"accel_max", d.accel_max},
           {"decel_max", d.decel_max},
+          {"idm_speed_factors", d.idm_speed_factors},
+          {"idm_target", d.idm_target},
+          {"model_timing", d.model_timing},
           {"pdm", sim::PdmParams::defaults()}};
 }
 
@@ -44,6 +47,15 @@ HybridParams HybridParams::from_json(const nlohmann::json& c) {
   p.decel_max = c.at("decel_max").get<double>();
   TDDM_CHECK(p.accel_max >= 0 && p.decel_max >= 0 && (p.accel_max > 0) == (p.decel_max > 0),
              "planner 'tddm-hybrid': keys 'accel_max' and 'decel_max' must both be > 0, or both 0 (off)");
+  p.idm_speed_factors = c.at("idm_speed_factors").get<std::vector<double>>();
+  for (double f : p.idm_speed_factors)
+    TDDM_CHECK(f > 0, "planner 'tddm-hybrid': key 'idm_speed_factors' holds ", f, ", must be > 0");
+  p.idm_target = c.at("idm_target").get<std::string>();
+  TDDM_CHECK(p.idm_target == "plan" || p.idm_target == "limit", "planner 'tddm-hybrid': key 'idm_target' is '",
+             p.idm_target, "', must be 'plan' or 'limit'");
+  p.model_timing = c.at("model_timing").get<bool>();
+  TDDM_CHECK(p.model_timing || !p.idm_speed_factors.empty(),
+             "planner 'tddm-hybrid': model_timing=false needs idm_speed_factors (the pool would be empty)");
   p.pdm = sim::PdmParams::from_json(c.at("pdm"));
   TDDM_CHECK(!p.lateral_offsets.empty() && !p.speed_factors.empty(),
              "planner 'tddm-hybrid': keys 'lateral_offsets' and 'speed_factors' need at least one value");
@@ -84,7 +96,8 @@ std::vector<sim::ExternalProposal> HybridPlanner::proposals(const data::WorldSna
 
 sim::Trajectory HybridPlanner::plan(const data::WorldSnapshot& snapshot) {
   const std::vector<sim::ExternalProposal> pool = proposals(snapshot);
-  const sim::Trajectory plan = scorer_.plan_with(snapshot, pool, {p_.centreline, p_.model_score_weight});
+  const sim::ProposalMix mix{p_.centreline, p_.model_score_weight, p_.idm_speed_factors, p_.idm_target == "plan", p_.model_timing};
+  const sim::Trajectory plan = scorer_.plan_with(snapshot, pool, mix);
   counters_["calls"] += 1;
   const int chosen = scorer_.chosen();
   // The scored proposal returned; none after a stop or a brake, or off the lane graph (where `chosen`
@@ -97,6 +110,7 @@ sim::Trajectory HybridPlanner::plan(const data::WorldSnapshot& snapshot) {
   else if (chosen < 0) counters_["stopped"] += 1;
   else if (!picked || picked->source >= 0) {
     counters_["model_chosen"] += 1;
+    if (picked && picked->timing >= 0) counters_["idm_timed_chosen"] += 1;
     // The model's own first choice (its most probable anchor, any widening copy)?
     double top = 0;
     for (const auto& p : pool) top = std::max(top, p.prior);

@@ -30,6 +30,12 @@ struct HybridParams {
   // Each proposal re-timed along its path so that its speed changes by at most accel_max up and
   // decel_max down (m/s^2) from the ego's speed (sim::limit_acceleration); 0: as the model planned.
   double accel_max = 0.0, decel_max = 0.0;
+  // Copies of every (widened) model plan driven with PDM's IDM timing along the centreline, aimed at
+  // factor x the target (sim::ProposalMix::idm_speed_factors); empty: none. idm_target "plan": the
+  // plan's own mean speed; "limit": the lane's speed limit, as PDM's centre-line proposals.
+  std::vector<double> idm_speed_factors{};
+  std::string idm_target = "plan";
+  bool model_timing = true;  // false: only the IDM-timed copies (the model's paths, PDM's timing)
   sim::PdmParams pdm;                         // the scorer's settings (key "pdm", as pdm-closed's)
 
   static nlohmann::json defaults();
@@ -45,7 +51,7 @@ class HybridPlanner : public sim::Planner {
   void reset(const data::Scenario& scenario) override;
   sim::Trajectory plan(const data::WorldSnapshot& snapshot) override;
   // calls, model_chosen (calls returning a model proposal), model_top_chosen (... the one of the
-  // model's most probable anchor), centreline_chosen, braked, stopped, uncomfortable_chosen (calls
+  // model's most probable anchor), idm_timed_chosen (... one of its IDM-timed copies), centreline_chosen, braked, stopped, uncomfortable_chosen (calls
   // whose choice failed the scorer's comfort check on its own roll-out).
   std::map<std::string, double> counters() const override { return counters_; }
   const sim::PdmClosedPlanner& scorer() const { return scorer_; }

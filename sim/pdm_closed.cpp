@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "sim/baselines.h"
+#include "sim/proposals.h"
 #include "util/error.h"
 
 namespace tddm::sim {
@@ -150,9 +151,9 @@ PathOccupancy PdmClosedPlanner::occupancy(const data::WorldSnapshot& snap, int p
 }
 
 // IDM along path `path` behind the forecast agents and before red lights, from the ego's place on
-// it; the plan includes t = 0 (the path point beside the ego), so the tracker sees the offset.
-Trajectory PdmClosedPlanner::idm_rollout(const data::WorldSnapshot& snap, int path_index, double target_speed,
-                                         const PathOccupancy& occ) const {
+// it: the arc length reached every 0.1 s, occ.s0 first.
+std::vector<double> PdmClosedPlanner::idm_profile(const data::WorldSnapshot& snap, int path_index, double target_speed,
+                                                  const PathOccupancy& occ) const {
   const LanePath& path = paths_[size_t(path_index)];
   const data::VehicleGeometry& g = snap.ego_geometry;
   const int steps = int(std::lround(p_.plan_horizon / kDt));
@@ -162,11 +163,10 @@ Trajectory PdmClosedPlanner::idm_rollout(const data::WorldSnapshot& snap, int pa
 
   IdmParams idm = p_.idm;
   idm.target_speed = target_speed;
-  Trajectory plan;
+  std::vector<double> profile;
   double s = occ.s0, v = snap.ego().vx;
   for (int k = 0; k <= steps; ++k) {
-    plan.t.push_back(kDt * k);
-    plan.poses.push_back(path.at(s));
+    profile.push_back(s);
     if (k == steps) break;
     const double center = s + g.rear_axle_to_center, front = s + to_front;
     double gap = stop - front, leader_speed = 0.0;
@@ -182,7 +182,43 @@ Trajectory PdmClosedPlanner::idm_rollout(const data::WorldSnapshot& snap, int pa
     s += 0.5 * (v + v_next) * kDt;
     v = v_next;
   }
+  return profile;
+}
+
+// The plan includes t = 0 (the path point beside the ego), so the tracker sees the offset.
+Trajectory PdmClosedPlanner::idm_rollout(const data::WorldSnapshot& snap, int path_index, double target_speed,
+                                         const PathOccupancy& occ) const {
+  const std::vector<double> profile = idm_profile(snap, path_index, target_speed, occ);
+  Trajectory plan;
+  for (size_t k = 0; k < profile.size(); ++k) {
+    plan.t.push_back(kDt * double(k));
+    plan.poses.push_back(paths_[size_t(path_index)].at(profile[k]));
+  }
   return plan;
+}
+
+// Every external proposal's path with the IDM timing of the centreline (its leaders and red lights),
+// one copy per factor of mix.idm_speed_factors, appended after the external proposals.
+void PdmClosedPlanner::add_idm_timed(const data::WorldSnapshot& snap, const std::vector<ExternalProposal>& external,
+                                     const ProposalMix& mix, double speed_limit,
+                                     const std::vector<std::vector<AgentFrame>>& agents) {
+  if (mix.idm_speed_factors.empty() || external.empty()) return;
+  const data::Pose ego = snap.ego().pose();
+  const PathOccupancy occ = occupancy(snap, 0, agents);
+  for (size_t i = 0; i < external.size(); ++i) {
+    const Trajectory& plan = external[i].plan;
+    if (plan.poses.empty()) continue;
+    const double horizon = plan.t.back();
+    const double target = mix.idm_target_from_plan ? (horizon > 0 ? path_length(plan, ego) / horizon : 0.0) : speed_limit;
+    for (size_t f = 0; f < mix.idm_speed_factors.size(); ++f) {
+      std::vector<double> s = idm_profile(snap, 0, mix.idm_speed_factors[f] * target, occ), t;
+      for (size_t k = 0; k < s.size(); ++k) s[k] -= occ.s0, t.push_back(kDt * double(k));
+      PdmProposal pr;
+      pr.source = int(i), pr.timing = int(f), pr.prior = external[i].prior;
+      pr.plan = retime_along(plan, ego, t, s);
+      proposals_.push_back(std::move(pr));
+    }
+  }
 }
 
 void PdmClosedPlanner::score(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents,
@@ -327,9 +363,9 @@ Trajectory PdmClosedPlanner::plan_with(const data::WorldSnapshot& snap, const st
 
   const int plan_steps = int(std::lround(p_.plan_horizon / kDt));
   const auto agents = forecast(snap, plan_steps);
+  const double limit = snap.map->lanes[size_t(paths_[0].lane_at(paths_[0].project({ego.x, ego.y}).s))].speed_limit;
+  const double speed_limit = limit > 0 ? limit : p_.unknown_limit_speed;
   if (mix.centreline) {
-    const double limit = snap.map->lanes[size_t(paths_[0].lane_at(paths_[0].project({ego.x, ego.y}).s))].speed_limit;
-    const double speed_limit = limit > 0 ? limit : p_.unknown_limit_speed;
     for (size_t pi = 0; pi < p_.lateral_offsets.size(); ++pi) {
       const PathOccupancy occ = occupancy(snap, int(pi) + 1, agents);
       for (size_t si = 0; si < p_.speed_factors.size(); ++si) {
@@ -340,13 +376,16 @@ Trajectory PdmClosedPlanner::plan_with(const data::WorldSnapshot& snap, const st
       }
     }
   }
-  for (size_t i = 0; i < external.size(); ++i) {
+  TDDM_CHECK(mix.external_timing || !mix.idm_speed_factors.empty(),
+             "pdm-closed: external proposals without their own timing need IDM speed factors");
+  for (size_t i = 0; mix.external_timing && i < external.size(); ++i) {
     PdmProposal pr;
     pr.source = int(i);
     pr.prior = external[i].prior;
     pr.plan = external[i].plan;
     proposals_.push_back(std::move(pr));
   }
+  add_idm_timed(snap, external, mix, speed_limit, agents);
   TDDM_CHECK(!proposals_.empty(), "pdm-closed: no proposals to score (centreline off and no external proposals)");
   for (PdmProposal& pr : proposals_) simulate(snap, pr);
   score(snap, agents, mix.prior_weight);

@@ -69,6 +69,16 @@ struct ProposalMix {
   // 0: the prior only breaks ties; w > 0: the prior, divided by the largest prior of the call, is a
   // weighted term beside progress (5), TTC (5) and comfort (2), inside the multipliers.
   double prior_weight = 0;
+  // Re-timed copies of every external proposal: its path driven with the IDM speed profile of the
+  // centre-line proposals (behind the forecast leaders, stopping at red lights), one per factor, aimed
+  // at factor x the target below; empty: none. The external plan itself stays in the pool.
+  std::vector<double> idm_speed_factors;
+  // true: the target is the external plan's own mean speed (its path length over its horizon);
+  // false: the lane's speed limit, as for the centre-line proposals.
+  bool idm_target_from_plan = true;
+  // false: the external proposals enter the pool only through their IDM-timed copies (their paths,
+  // PDM's timing); needs idm_speed_factors.
+  bool external_timing = true;
 };
 
 // One proposal: its plan (t = 0 first for the centre-line ones), its simulated states and its score.
@@ -84,6 +94,7 @@ struct PdmProposal {
   int source = -1;        // -1: a centre-line proposal; else the index of the external proposal
   int path = 0;           // index into lateral_offsets (centre-line proposals)
   int speed = 0;          // index into speed_factors (centre-line proposals)
+  int timing = -1;        // external proposals: -1 their own timing, else the index into idm_speed_factors
   double prior = 0;       // the proposer's score (external proposals)
   Trajectory plan;
   std::vector<data::EgoState> simulated;
@@ -132,7 +143,11 @@ class PdmClosedPlanner : public Planner {
   std::vector<std::vector<AgentFrame>> forecast(const data::WorldSnapshot& snap, int steps) const;
   PathOccupancy occupancy(const data::WorldSnapshot& snap, int path,
                           const std::vector<std::vector<AgentFrame>>& agents) const;
+  // Arc lengths along paths_[path] every 0.1 s from now (occ.s0 first) of IDM aimed at target_speed.
+  std::vector<double> idm_profile(const data::WorldSnapshot& snap, int path, double target_speed, const PathOccupancy& occ) const;
   Trajectory idm_rollout(const data::WorldSnapshot& snap, int path, double target_speed, const PathOccupancy& occ) const;
+  void add_idm_timed(const data::WorldSnapshot& snap, const std::vector<ExternalProposal>& external, const ProposalMix& mix,
+                     double speed_limit, const std::vector<std::vector<AgentFrame>>& agents);
   void simulate(const data::WorldSnapshot& snap, PdmProposal& proposal) const;
   void score(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents, double prior_weight);
   size_t best_proposal() const;

@@ -81,4 +81,21 @@ Trajectory limit_acceleration(const Trajectory& plan, const data::Pose& ego_now,
   return changed ? out : plan;
 }
 
+Trajectory retime_along(const Trajectory& plan, const data::Pose& ego_now, const std::vector<double>& t,
+                        const std::vector<double>& s) {
+  TDDM_CHECK(t.size() == s.size() && !t.empty(), "retime_along: ", t.size(), " times for ", s.size(), " arc lengths");
+  TDDM_CHECK(!plan.poses.empty(), "retime_along: an empty plan");
+  const Polyline line = polyline_from(plan, ego_now);
+  Trajectory out;
+  for (size_t k = 1; k < t.size(); ++k) {
+    out.t.push_back(t[k]);
+    out.poses.push_back(line.at(std::max(0.0, s[k])));
+  }
+  return out;
+}
+
+double path_length(const Trajectory& plan, const data::Pose& ego_now) {
+  return plan.poses.empty() ? 0.0 : polyline_from(plan, ego_now).s.back();
+}
+
 }  // namespace tddm::sim

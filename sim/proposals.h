@@ -19,4 +19,14 @@ Trajectory widen_proposal(const Trajectory& plan, const data::Pose& ego_now, dou
 Trajectory limit_acceleration(const Trajectory& plan, const data::Pose& ego_now, double speed, double accel_max,
                               double decel_max);
 
+// `plan`'s path driven with another speed profile: `s[k]` metres along it (from the ego, s[0] = 0)
+// at time `t[k]` (t[0] = 0); the poses of t[1..] come back. PDM-Closed gives a model plan the IDM
+// timing of its centre-line proposals this way (tddm-hybrid's `idm_speed_factors`): the model's
+// geometry, a speed that keeps behind the forecast leaders and stops at red lights.
+Trajectory retime_along(const Trajectory& plan, const data::Pose& ego_now, const std::vector<double>& t,
+                        const std::vector<double>& s);
+
+// Arc length of `plan`'s path from the ego to its last pose (m).
+double path_length(const Trajectory& plan, const data::Pose& ego_now);
+
 }  // namespace tddm::sim

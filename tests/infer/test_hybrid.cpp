@@ -97,6 +97,25 @@ TEST(Hybrid, PlansAndCountsWhoseProposalWasChosen) {
   EXPECT_EQ(with_pdm.scorer().proposals().size(), 30u);  // 15 centre-line + 15 model
   c = with_pdm.counters();
   EXPECT_EQ(c["model_chosen"] + c["centreline_chosen"] + c["braked"] + c["stopped"], 1.0);
+  // IDM-timed copies: one per (widened) model plan and factor, after the model's own; without the
+  // model's timing only the copies, every one on a model plan's path.
+  infer::HybridPlanner timed(kModel, {"idm_speed_factors=[0.5,1.0]", "idm_target=\"limit\""});
+  timed.reset(s.scenario);
+  timed.plan(s.snapshot);
+  ASSERT_EQ(timed.scorer().proposals().size(), 45u);
+  EXPECT_EQ(timed.scorer().proposals()[14].timing, -1);
+  EXPECT_EQ(timed.scorer().proposals()[15].timing, 0);
+  EXPECT_EQ(timed.scorer().proposals()[44].timing, 1);
+  EXPECT_EQ(timed.scorer().proposals()[44].source, 14);
+  c = timed.counters();
+  const int pick = timed.scorer().chosen();
+  EXPECT_EQ(c["idm_timed_chosen"], pick >= 0 && timed.scorer().proposals()[size_t(pick)].timing >= 0 ? 1.0 : 0.0);
+  infer::HybridPlanner paths_only(kModel, {"idm_speed_factors=[1.0]", "model_timing=false"});
+  paths_only.reset(s.scenario);
+  paths_only.plan(s.snapshot);
+  ASSERT_EQ(paths_only.scorer().proposals().size(), 15u);
+  for (const auto& p : paths_only.scorer().proposals()) EXPECT_EQ(p.timing, 0);
+  EXPECT_EQ(paths_only.counters()["idm_timed_chosen"], paths_only.counters()["model_chosen"]);
   // Deterministic: the same call twice gives the same plan.
   infer::HybridPlanner again(kModel);
   again.reset(s.scenario);
@@ -137,6 +156,9 @@ TEST(Hybrid, BadSettingsNameTheKey) {
   EXPECT_NE(message({"inference.keep=3"}).find("anchors"), std::string::npos);
   EXPECT_NE(message({"anchors=-1"}).find("anchors"), std::string::npos);
   EXPECT_NE(message({"pdm.headway=\"x\""}).find("headway"), std::string::npos);
+  EXPECT_NE(message({"idm_speed_factors=[1.0,-0.5]"}).find("idm_speed_factors"), std::string::npos);
+  EXPECT_NE(message({"idm_target=\"lane\""}).find("idm_target"), std::string::npos);
+  EXPECT_NE(message({"model_timing=false"}).find("idm_speed_factors"), std::string::npos);
   EXPECT_EQ(message({"inference.cfg_scale=1.5", "pdm.lateral_offsets=[0.0]"}), "");
   // The scorer's keys reach it.
   infer::HybridPlanner tuned(kModel, {"pdm.comfort_history=20", "anchors=3"});

@@ -226,3 +226,63 @@ TEST(LimitAcceleration, RetimesOnlyWhatTheLimitsForbid) {
   const Trajectory hard = limit_acceleration(braking, ego.pose(), 10, 1.5, 2.0);
   EXPECT_GT(hard.poses.back().x, braking.poses.back().x + 1.0);
 }
+
+TEST(RetimeAlong, DrivesThePlansPathWithTheGivenArcLengths) {
+  const data::EgoState ego{0, 0, 0, 10};
+  // A quarter circle of radius 20 m (31.4 m long), driven 1 m per 0.1 s, then on straight past its end.
+  Trajectory arc;
+  for (int k = 1; k <= 80; ++k) {
+    const double a = M_PI / 2 * k / 80.0;
+    arc.t.push_back(0.1 * k);
+    arc.poses.push_back({20 * std::sin(a), 20 * (1 - std::cos(a)), a});
+  }
+  std::vector<double> t, s;
+  for (int k = 0; k <= 80; ++k) t.push_back(0.1 * k), s.push_back(std::min(1.0 * k, 10.0 * M_PI + 5.0));
+  const Trajectory out = retime_along(arc, ego.pose(), t, s);
+  ASSERT_EQ(out.poses.size(), 80u);
+  EXPECT_EQ(out.t.front(), 0.1);
+  // 10 m along the arc: angle 0.5 rad on the circle (chords shorten it by less than 1e-3).
+  EXPECT_NEAR(out.poses[9].x, 20 * std::sin(0.5), 1e-2);
+  EXPECT_NEAR(out.poses[9].heading, 0.5, 1e-2);
+  // Past the path's end: straight on along its last heading (+y), 5 m beyond the arc's end.
+  EXPECT_NEAR(out.poses.back().x, 20.0, 1e-2);
+  EXPECT_NEAR(out.poses.back().y, 25.0, 2e-2);
+  EXPECT_NEAR(path_length(arc, ego.pose()), 10 * M_PI, 2e-3);
+  EXPECT_THROW(retime_along(arc, ego.pose(), {0.0}, {0.0, 1.0}), std::exception);
+}
+
+TEST(PlanWith, IdmTimedCopiesKeepTheModelsPathAndStopBehindALeader) {
+  // A car parked 35 m ahead in the ego's lane (the ego starts at x 30); the external plan drives
+  // through it at 10 m/s within the scorer's 4 s.
+  auto parked = constant_track(1, data::AgentType::Vehicle, 65, -1.75, 0, 0);
+  const auto s = make_scenario(straight_road(1, 1, 400, 15), drive_straight(10, -1.75, 10), {parked}, {1});
+  PdmClosedPlanner pdm;
+  pdm.reset(s);
+  const auto snap = snapshot_at_start(s);
+  const Trajectory through = straight_plan(snap.ego(), 10);
+  ProposalMix mix{false, 0.0, {0.5, 1.0}, true};
+  pdm.plan_with(snap, {{through, 0.8}}, mix);
+  const auto& p = pdm.proposals();
+  ASSERT_EQ(p.size(), 3u);  // the plan itself, then its two IDM-timed copies
+  EXPECT_EQ(p[0].timing, -1);
+  for (int f = 0; f < 2; ++f) {
+    EXPECT_EQ(p[size_t(f) + 1].source, 0);
+    EXPECT_EQ(p[size_t(f) + 1].timing, f);
+    EXPECT_EQ(p[size_t(f) + 1].prior, 0.8);
+    // On the plan's own path (the ego's lane) ...
+    for (const auto& pose : p[size_t(f) + 1].plan.poses) EXPECT_NEAR(pose.y, snap.ego().y, 1e-9);
+    // ... stopped behind the parked car's rear (x 62.75).
+    const double front = p[size_t(f) + 1].plan.poses.back().x + snap.ego_geometry.rear_axle_to_center + 0.5 * snap.ego_geometry.length;
+    EXPECT_LT(front, 65.0 - 0.5 * parked.states[0].length);
+    EXPECT_EQ(p[size_t(f) + 1].metric.collision, 1.0);
+  }
+  EXPECT_EQ(p[0].metric.ttc * p[0].metric.collision, 0.0);  // the plan itself runs into the car
+  EXPECT_GE(pdm.chosen(), 1);
+  // The lane's limit as the target instead of the plan's 10 m/s: aimed at 15 m/s, more progress early.
+  pdm.reset(s);
+  pdm.plan_with(snap, {{through, 0.8}}, {false, 0.0, {1.0}, false});
+  EXPECT_GT(pdm.proposals()[1].plan.poses[19].x, p[2].plan.poses[19].x);
+  // No factors: no copies (what plan_with did before the key).
+  pdm.plan_with(snap, {{through, 0.8}}, {false, 0.0});
+  EXPECT_EQ(pdm.proposals().size(), 1u);
+}
