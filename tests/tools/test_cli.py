@@ -58,6 +58,23 @@ world = os.path.join(TMP, "world")
 subprocess.run([TDDM, "generate", "--out", world, "--scenarios", "14", "--seed", "4", "--jobs", "2"], check=True,
                capture_output=True)
 scenes = os.path.join(world, "scenes.h5")
+
+# simulate --only: exactly the listed scenarios, in the listed order; an unknown id is named.
+scenarios = os.path.join(world, "scenarios.h5")
+first = os.path.join(TMP, "sim_first")
+subprocess.run([TDDM, "simulate", "--planner", "constant-velocity", "--scenarios", scenarios, "--out", first, "--limit", "3",
+                "--renders", "0"], check=True, capture_output=True)
+ids = [json.loads(l)["id"] for l in open(os.path.join(first, "results.jsonl"))]
+picked = os.path.join(TMP, "sim_only")
+r = run("simulate", "--planner", "constant-velocity", "--scenarios", scenarios, "--out", picked, "--renders", "0",
+        "--only", "%s,%s" % (ids[2], ids[0]))
+got = [json.loads(l)["id"] for l in open(os.path.join(picked, "results.jsonl"))] if r.returncode == 0 else []
+ok = got == [ids[2], ids[0]]
+print("%s simulate --only runs the listed scenarios in order: %s" % ("ok  " if ok else "FAIL", got))
+if not ok:
+    failures.append("simulate --only")
+expect_error(["simulate", "--planner", "idm", "--scenarios", scenarios, "--out", os.path.join(TMP, "sim_bad"), "--only",
+              "no-such-id"], "no-such-id", "simulate --only with an unknown id")
 expect_error(["plan", "--model", "/nonexistent/model", "--scenes", scenes], "/nonexistent/model", "missing model folder")
 expect_error(["stats", "--data", write("not_hdf5.h5", "plain text"), "--out", os.path.join(TMP, "s.json")], "not_hdf5.h5",
              "a data file that is not HDF5")
