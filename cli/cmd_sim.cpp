@@ -124,7 +124,7 @@ void run_split(const SplitArgs& a) {
 void add_sim_commands(CLI::App& app) {
   static SimulateArgs sim_args;
   auto* cmd = app.add_subcommand("simulate", "closed-loop simulation of a planner, scored with nuPlan's CLS rules");
-  cmd->add_option("--planner", sim_args.planner, "log-replay | constant-velocity | idm | pdm-closed | tddm")->required();
+  cmd->add_option("--planner", sim_args.planner, "log-replay | constant-velocity | idm | pdm-closed | tddm | tddm-hybrid")->required();
   cmd->add_option("--model", sim_args.model, "model directory (learnt planners)");
   cmd->add_option("--scenarios", sim_args.scenarios, "scenarios HDF5 file")->required();
   cmd->add_option("--mode", sim_args.mode, "nr (logged agents) or r (IDM agents)");

@@ -7,8 +7,11 @@
 #
 # VARIANTS (environment): space-separated NAME=OVERRIDES, overrides separated by ';', "-" for none;
 # default "model=- model+pdm=centreline=true" (the planner's defaults, with and without PDM's
-# centre-line proposals). experiments/results/hybrid.md was made with the default VARIANTS and SPLITS
-#   val14,test14-random,test14-hard,holdout on models/tddm-world (S); hybrid_T.md, on the model shipped
+# centre-line proposals). experiments/results/hybrid.md was made on models/tddm-world (RPCL) with SPLITS
+#   val14,test14-random,test14-hard and
+#   VARIANTS="model=- paths=anchors=3;model_timing=false;idm_speed_factors=[0.2,0.4,0.6,0.8,1.0];idm_target=limit"
+#   (TDDM_BIN=/tmp/tddm-eval, a copy of build/tddm); hybrid_S.md with the default VARIANTS and SPLITS
+#   val14,test14-random,test14-hard,holdout on S (models/tddm-world-s); hybrid_T.md, on the model shipped
 #   before it, with VARIANTS="model=- model+pdm=centreline=true wide60=anchors=0" (wide60 run NR only,
 #   before the dev study chose 5 anchors). Baselines come from runs/baselines, plain TDDM from
 # runs/tddm_eval/<model> (make_tddm_eval.sh; run where missing). Every run is deterministic. Example:
@@ -25,7 +28,7 @@ JOBS=${5:-2}
 VARIANTS=${VARIANTS:-"model=- model+pdm=centreline=true"}
 BASE=runs/baselines
 PLAIN=runs/tddm_eval/$(basename "$MODEL")
-TDDM=build/tddm
+TDDM=${TDDM_BIN:-build/tddm}  # TDDM_BIN: a copy, so that a rebuild during the run changes nothing
 PY=${TDDM_PYTHON:-.venv/bin/python}
 [ -x "$TDDM" ] || { echo "make_hybrid_eval: no $TDDM (build it first)" >&2; exit 1; }
 [ -f "$MODEL/config.json" ] || { echo "make_hybrid_eval: no model folder $MODEL (tddm export)" >&2; exit 1; }
