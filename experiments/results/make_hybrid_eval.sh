@@ -10,7 +10,8 @@
 # centre-line proposals). experiments/results/hybrid.md was made on models/tddm-world (RPCL) with SPLITS
 #   val14,test14-random,test14-hard and
 #   VARIANTS="model=- paths=anchors=3;model_timing=false;idm_speed_factors=[0.2,0.4,0.6,0.8,1.0];idm_target=limit"
-#   (TDDM_BIN=/tmp/tddm-eval, a copy of build/tddm); hybrid_S.md with the default VARIANTS and SPLITS
+#   (TDDM_BIN=/tmp/tddm-eval, a copy of build/tddm), then a paths+pdm variant (paths + centreline=true) run
+#   NR only by hand and the table remade with all three (docs/simulation.md); hybrid_S.md with the default VARIANTS and SPLITS
 #   val14,test14-random,test14-hard,holdout on S (models/tddm-world-s); hybrid_T.md, on the model shipped
 #   before it, with VARIANTS="model=- model+pdm=centreline=true wide60=anchors=0" (wide60 run NR only,
 #   before the dev study chose 5 anchors). Baselines come from runs/baselines, plain TDDM from
