@@ -130,8 +130,8 @@ void add_sim_commands(CLI::App& app) {
   cmd->add_option("--mode", sim_args.mode, "nr (logged agents) or r (IDM agents)");
   cmd->add_option("--out", sim_args.out, "output directory")->required();
   cmd->add_option("--jobs", sim_args.jobs, "worker threads (0 = all cores)");
-  cmd->add_option("--limit", sim_args.limit, "only the first N scenarios (0 = all)");
-  cmd->add_option("--only", sim_args.only, "only these scenario ids (comma-separated), in this order");
+  auto* limit = cmd->add_option("--limit", sim_args.limit, "only the first N scenarios (0 = all)");
+  cmd->add_option("--only", sim_args.only, "only these scenario ids (comma-separated), in this order")->excludes(limit);
   cmd->add_option("--renders", sim_args.renders, "SVG renders (and ego-state CSVs) of the N worst scenarios");
   cmd->add_option("overrides", sim_args.overrides, "planner config overrides key=value");
   cmd->callback([] { run_simulate(sim_args); });

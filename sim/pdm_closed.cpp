@@ -197,14 +197,21 @@ Trajectory PdmClosedPlanner::idm_rollout(const data::WorldSnapshot& snap, int pa
   return plan;
 }
 
+// The speed limit of the centreline's lane under the ego, or unknown_limit_speed where it has none.
+double PdmClosedPlanner::lane_speed_limit(const data::WorldSnapshot& snap) const {
+  const EgoState& ego = snap.ego();
+  const double limit = snap.map->lanes[size_t(paths_[0].lane_at(paths_[0].project({ego.x, ego.y}).s))].speed_limit;
+  return limit > 0 ? limit : p_.unknown_limit_speed;
+}
+
 // Every external proposal's path with the IDM timing of the centreline (its leaders and red lights),
 // one copy per factor of mix.idm_speed_factors, appended after the external proposals.
 void PdmClosedPlanner::add_idm_timed(const data::WorldSnapshot& snap, const std::vector<ExternalProposal>& external,
-                                     const ProposalMix& mix, double speed_limit,
-                                     const std::vector<std::vector<AgentFrame>>& agents) {
+                                     const ProposalMix& mix, const std::vector<std::vector<AgentFrame>>& agents) {
   if (mix.idm_speed_factors.empty() || external.empty()) return;
   const data::Pose ego = snap.ego().pose();
   const PathOccupancy occ = occupancy(snap, 0, agents);
+  const double speed_limit = mix.idm_target_from_plan ? 0.0 : lane_speed_limit(snap);
   for (size_t i = 0; i < external.size(); ++i) {
     const Trajectory& plan = external[i].plan;
     if (plan.poses.empty()) continue;
@@ -363,9 +370,8 @@ Trajectory PdmClosedPlanner::plan_with(const data::WorldSnapshot& snap, const st
 
   const int plan_steps = int(std::lround(p_.plan_horizon / kDt));
   const auto agents = forecast(snap, plan_steps);
-  const double limit = snap.map->lanes[size_t(paths_[0].lane_at(paths_[0].project({ego.x, ego.y}).s))].speed_limit;
-  const double speed_limit = limit > 0 ? limit : p_.unknown_limit_speed;
   if (mix.centreline) {
+    const double speed_limit = lane_speed_limit(snap);
     for (size_t pi = 0; pi < p_.lateral_offsets.size(); ++pi) {
       const PathOccupancy occ = occupancy(snap, int(pi) + 1, agents);
       for (size_t si = 0; si < p_.speed_factors.size(); ++si) {
@@ -385,7 +391,7 @@ Trajectory PdmClosedPlanner::plan_with(const data::WorldSnapshot& snap, const st
     pr.plan = external[i].plan;
     proposals_.push_back(std::move(pr));
   }
-  add_idm_timed(snap, external, mix, speed_limit, agents);
+  add_idm_timed(snap, external, mix, agents);
   TDDM_CHECK(!proposals_.empty(), "pdm-closed: no proposals to score (centreline off and no external proposals)");
   for (PdmProposal& pr : proposals_) simulate(snap, pr);
   score(snap, agents, mix.prior_weight);

@@ -146,8 +146,9 @@ class PdmClosedPlanner : public Planner {
   // Arc lengths along paths_[path] every 0.1 s from now (occ.s0 first) of IDM aimed at target_speed.
   std::vector<double> idm_profile(const data::WorldSnapshot& snap, int path, double target_speed, const PathOccupancy& occ) const;
   Trajectory idm_rollout(const data::WorldSnapshot& snap, int path, double target_speed, const PathOccupancy& occ) const;
+  double lane_speed_limit(const data::WorldSnapshot& snap) const;
   void add_idm_timed(const data::WorldSnapshot& snap, const std::vector<ExternalProposal>& external, const ProposalMix& mix,
-                     double speed_limit, const std::vector<std::vector<AgentFrame>>& agents);
+                     const std::vector<std::vector<AgentFrame>>& agents);
   void simulate(const data::WorldSnapshot& snap, PdmProposal& proposal) const;
   void score(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents, double prior_weight);
   size_t best_proposal() const;

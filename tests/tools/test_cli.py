@@ -75,6 +75,8 @@ if not ok:
     failures.append("simulate --only")
 expect_error(["simulate", "--planner", "idm", "--scenarios", scenarios, "--out", os.path.join(TMP, "sim_bad"), "--only",
               "no-such-id"], "no-such-id", "simulate --only with an unknown id")
+expect_error(["simulate", "--planner", "idm", "--scenarios", scenarios, "--out", os.path.join(TMP, "sim_bad"), "--only",
+              ids[0], "--limit", "2"], "--limit", "simulate --only with --limit")
 expect_error(["plan", "--model", "/nonexistent/model", "--scenes", scenes], "/nonexistent/model", "missing model folder")
 expect_error(["stats", "--data", write("not_hdf5.h5", "plain text"), "--out", os.path.join(TMP, "s.json")], "not_hdf5.h5",
              "a data file that is not HDF5")
