@@ -262,7 +262,7 @@ TEST(PlanWith, IdmTimedCopiesKeepTheModelsPathAndStopBehindALeader) {
   const Trajectory through = straight_plan(snap.ego(), 10);
   ProposalMix mix{false, 0.0, {0.5, 1.0}, true};
   pdm.plan_with(snap, {{through, 0.8}}, mix);
-  const auto& p = pdm.proposals();
+  const auto p = pdm.proposals();  // a copy: the calls below replace the planner's proposals
   ASSERT_EQ(p.size(), 3u);  // the plan itself, then its two IDM-timed copies
   EXPECT_EQ(p[0].timing, -1);
   for (int f = 0; f < 2; ++f) {
