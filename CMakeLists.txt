@@ -49,6 +49,22 @@ if(TDDM_MPI)
   endif()
 endif()
 message(STATUS "tddm: MPI ${TDDM_WITH_MPI}")
+# GEMMs of linear layers on Debian's OpenBLAS (libopenblas-pthread-dev, installed by tools/setup.sh):
+# 1.2-1.4x Eigen's speed at the model's shapes on AVX2 (docs/performance.md). It is run with one
+# thread per call on fixed tiles (autograd/gemm.cpp), which keeps the bits independent of the thread
+# count. The pthread build, not the serial one: the serial build shares its packing buffers between
+# concurrent callers without a lock (Trainer.SameBitsWithOneAndTwoThreads caught it).
+# Without it (or with -DTDDM_OPENBLAS=OFF) every GEMM is Eigen's.
+option(TDDM_OPENBLAS "GEMMs on OpenBLAS when it is found" ON)
+set(TDDM_WITH_OPENBLAS OFF)
+if(TDDM_OPENBLAS)
+  find_library(TDDM_OPENBLAS_PTHREAD_LIBRARY openblas PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/openblas-pthread NO_DEFAULT_PATH)
+  find_path(TDDM_OPENBLAS_PTHREAD_INCLUDE cblas.h PATHS /usr/include/${CMAKE_LIBRARY_ARCHITECTURE}/openblas-pthread NO_DEFAULT_PATH)
+  if(TDDM_OPENBLAS_PTHREAD_LIBRARY AND TDDM_OPENBLAS_PTHREAD_INCLUDE)
+    set(TDDM_WITH_OPENBLAS ON)
+  endif()
+endif()
+message(STATUS "tddm: OpenBLAS GEMMs ${TDDM_WITH_OPENBLAS}")
 
 enable_testing()
 include(GoogleTest)

@@ -1,4 +1,6 @@
-// Linear layers and batched matmul on Eigen GEMMs over raw row-major buffers.
+// Linear layers and batched matmul over raw row-major buffers: whole-matrix GEMMs through
+// autograd/gemm.h (OpenBLAS or Eigen), the per-item GEMMs of a batched matmul on Eigen.
+#include "autograd/gemm.h"
 #include "autograd/kernels.h"
 #include "autograd/ops.h"
 
@@ -16,15 +18,9 @@ static void linear_backward(Tape<T>& tape, Node<T>& n) {
   const Tensor<T>& x = tape.input_value(n, 0);
   const Tensor<T>& W = tape.input_value(n, 1);
   const int64_t M = x.shape().rows(), K = x.shape().last(), N = W.dim(0);
-  ConstMatMap<T> dY(n.grad.data(), M, N);
-  if (tape.input_needs_grad(n, 0)) {
-    MatMap<T> dX(tape.input_grad(n, 0).data(), M, K);
-    dX.noalias() += dY * ConstMatMap<T>(W.data(), N, K);
-  }
-  if (tape.input_needs_grad(n, 1)) {
-    MatMap<T> dW(tape.input_grad(n, 1).data(), N, K);
-    dW.noalias() += dY.transpose() * ConstMatMap<T>(x.data(), M, K);
-  }
+  const T* dY = n.grad.data();
+  if (tape.input_needs_grad(n, 0)) gemm<T>(false, false, M, K, N, dY, W.data(), T(1), tape.input_grad(n, 0).data());
+  if (tape.input_needs_grad(n, 1)) gemm<T>(true, false, N, K, M, dY, x.data(), T(1), tape.input_grad(n, 1).data());
   if (n.n_in > 2 && tape.input_needs_grad(n, 2)) column_sum_accumulate(n.grad.data(), M, N, tape.input_grad(n, 2).data());
 }
 
@@ -40,15 +36,12 @@ Var<T> linear(Var<T> x, Var<T> W, Var<T> b) {
   Shape ys = xs;
   ys[-1] = N;
   Tensor<T> y = tape.alloc(ys);
-  MatMap<T> Y(y.data(), M, N);
   if (b.valid()) {
     // Start from the bias so the GEMM accumulates onto it (same cost as a plain assignment).
     const T* bias = b.value().data();
     parallel_for(M, N, [&](int64_t r) { std::copy(bias, bias + N, y.data() + r * N); });
-    Y.noalias() += ConstMatMap<T>(x.value().data(), M, K) * ConstMatMap<T>(W.value().data(), N, K).transpose();
-  } else {
-    Y.noalias() = ConstMatMap<T>(x.value().data(), M, K) * ConstMatMap<T>(W.value().data(), N, K).transpose();
   }
+  gemm<T>(false, true, M, N, K, x.value().data(), W.value().data(), T(b.valid() ? 1 : 0), y.data());
   tape.add_flops(2.0 * double(M) * double(K) * double(N));
   if (b.valid()) return tape.record("linear", y, {x, W, b}, linear_backward<T>);
   return tape.record("linear", y, {x, W}, linear_backward<T>);
@@ -87,9 +80,8 @@ static void matmul_backward(Tape<T>& tape, Node<T>& n) {
   const T* dc = n.grad.data();
   if (tape.input_needs_grad(n, 0)) {
     T* da = tape.input_grad(n, 0).data();
-    if (d.shared) {  // one GEMM over all batches
-      MatMap<T> dA(da, d.B * d.M, d.K);
-      with_b(b, d, 0, [&](auto Bm) { dA.noalias() += ConstMatMap<T>(dc, d.B * d.M, d.N) * Bm.transpose(); });
+    if (d.shared) {  // one GEMM over all batches: dA [BM, K] += dC [BM, N] op(b)^T
+      gemm<T>(false, !d.tb, d.B * d.M, d.K, d.N, dc, b, T(1), da);
     } else {
       parallel_for(d.B, d.M * d.N * d.K, [&](int64_t i) {
         MatMap<T> dA(da + i * d.M * d.K, d.M, d.K);
@@ -105,7 +97,8 @@ static void matmul_backward(Tape<T>& tape, Node<T>& n) {
       if (d.tb) MatMap<T>(dbi, d.N, d.K).noalias() += dC.transpose() * A;
       else MatMap<T>(dbi, d.K, d.N).noalias() += A.transpose() * dC;
     };
-    if (d.shared) accumulate(0, a, dc, d.B * d.M);
+    if (d.shared && d.tb) gemm<T>(true, false, d.N, d.K, d.B * d.M, dc, a, T(1), db);  // db [N, K] += dC^T A
+    else if (d.shared) gemm<T>(true, false, d.K, d.N, d.B * d.M, a, dc, T(1), db);      // db [K, N] += A^T dC
     else parallel_for(d.B, d.M * d.N * d.K, [&](int64_t i) { accumulate(i, a + i * d.M * d.K, dc + i * d.M * d.N, d.M); });
   }
 }
@@ -133,8 +126,7 @@ Var<T> matmul(Var<T> a, Var<T> b, bool transpose_b) {
   const T* ap = a.value().data();
   const T* bp = b.value().data();
   if (shared) {
-    MatMap<T> C(c.data(), B * M, N);
-    with_b(bp, d, 0, [&](auto Bm) { C.noalias() = ConstMatMap<T>(ap, B * M, K) * Bm; });
+    gemm<T>(false, transpose_b, B * M, N, K, ap, bp, T(0), c.data());
   } else {
     parallel_for(B, M * N * K, [&](int64_t i) {
       MatMap<T> C(c.data() + i * M * N, M, N);

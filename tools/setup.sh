@@ -17,6 +17,7 @@ done
 
 PACKAGES=(build-essential cmake pkg-config libeigen3-dev libhdf5-dev nlohmann-json3-dev libcli11-dev libopenmpi-dev openmpi-bin
           libgtest-dev googletest python3 python3-venv python3-pip
+          libopenblas-pthread-dev  # GEMMs (CMakeLists.txt: TDDM_OPENBLAS)
           clang libomp-dev libclang-rt-14-dev)  # clang: the sanitizer and fuzzer build (tools/test.sh, tools/fuzz.sh)
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -1,0 +1,110 @@
+#include "autograd/gemm.h"
+
+#include <algorithm>
+#include <string>
+
+#include "autograd/kernels.h"
+
+#ifdef TDDM_WITH_OPENBLAS
+#include <cblas.h>
+#endif
+
+namespace tddm::ag {
+
+namespace {
+
+// Tiles of C: 128 rows; a matrix of fewer than 4 row tiles (a weight gradient [N, K] has few rows)
+// is also cut into 48-column tiles so that both cores get work. Multiples of 16 keep the kernels'
+// full-width paths.
+constexpr int64_t kTileRows = 128, kTileColsNarrow = 48, kMinRowTiles = 4;
+
+struct Tiling {
+  int64_t rows, cols, row_tiles, col_tiles;
+};
+
+Tiling tiling_for(int64_t m, int64_t n) {
+  Tiling t{kTileRows, n, (m + kTileRows - 1) / kTileRows, 1};
+  if (t.row_tiles < kMinRowTiles && n > kTileColsNarrow) {
+    t.cols = kTileColsNarrow;
+    t.col_tiles = (n + kTileColsNarrow - 1) / kTileColsNarrow;
+  }
+  return t;
+}
+
+#ifdef TDDM_WITH_OPENBLAS
+// OpenBLAS computes every call on the calling thread; our tiles are the parallelism.
+void one_thread_per_call() {
+  static const bool once = [] {
+    openblas_set_num_threads(1);
+    return true;
+  }();
+  (void)once;
+}
+
+// One single-threaded call on the tile C[r0:r0+mr, c0:c0+nc]: A's rows r0.. (columns when transposed), B's
+// columns c0.. (rows when transposed); leading dimensions are the whole matrices'.
+void blas_tile(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const float* A, const float* B, float beta, float* C,
+               int64_t r0, int64_t mr, int64_t c0, int64_t nc) {
+  const float* a = ta ? A + r0 : A + r0 * k;
+  const float* b = tb ? B + c0 * k : B + c0;
+  cblas_sgemm(CblasRowMajor, ta ? CblasTrans : CblasNoTrans, tb ? CblasTrans : CblasNoTrans, int(mr), int(nc), int(k),
+              1.0f, a, int(ta ? m : k), b, int(tb ? k : n), beta, C + r0 * n + c0, int(n));
+}
+void blas_tile(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const double* A, const double* B, double beta,
+               double* C, int64_t r0, int64_t mr, int64_t c0, int64_t nc) {
+  const double* a = ta ? A + r0 : A + r0 * k;
+  const double* b = tb ? B + c0 * k : B + c0;
+  cblas_dgemm(CblasRowMajor, ta ? CblasTrans : CblasNoTrans, tb ? CblasTrans : CblasNoTrans, int(mr), int(nc), int(k),
+              1.0, a, int(ta ? m : k), b, int(tb ? k : n), beta, C + r0 * n + c0, int(n));
+}
+#else
+// op(X) as an Eigen expression: X stored [r, c] row-major, transposed or not.
+template <class T, class F>
+void with_op(const T* X, bool trans, int64_t r, int64_t c, F&& f) {
+  if (trans) f(ConstMatMap<T>(X, c, r).transpose());
+  else f(ConstMatMap<T>(X, r, c));
+}
+#endif
+
+}  // namespace
+
+template <class T>
+void gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C) {
+  if (m == 0 || n == 0) return;
+  if (k == 0) {  // an empty sum: C = beta C
+    for (int64_t i = 0; i < m * n; ++i) C[i] = beta == T(0) ? T(0) : beta * C[i];
+    return;
+  }
+#ifdef TDDM_WITH_OPENBLAS
+  one_thread_per_call();
+  const Tiling t = tiling_for(m, n);
+  parallel_for(t.row_tiles * t.col_tiles, t.rows * t.cols * k * 2, [&](int64_t tile) {
+    const int64_t r0 = (tile / t.col_tiles) * t.rows, c0 = (tile % t.col_tiles) * t.cols;
+    blas_tile(trans_a, trans_b, m, n, k, A, B, beta, C, r0, std::min(t.rows, m - r0), c0, std::min(t.cols, n - c0));
+  });
+#else
+  MatMap<T> Cm(C, m, n);
+  with_op(A, trans_a, m, k, [&](auto Am) {
+    with_op(B, trans_b, k, n, [&](auto Bm) {
+      if (beta == T(0)) Cm.noalias() = Am * Bm;
+      else if (beta == T(1)) Cm.noalias() += Am * Bm;
+      else Cm = beta * Cm + Am * Bm;
+    });
+  });
+#endif
+}
+
+const char* gemm_backend() {
+#ifdef TDDM_WITH_OPENBLAS
+  static const std::string name = std::string("openblas, one thread per tile (") + openblas_get_config() + ")";
+#else
+  static const std::string name = "eigen " + std::to_string(EIGEN_WORLD_VERSION) + "." +
+                                  std::to_string(EIGEN_MAJOR_VERSION) + "." + std::to_string(EIGEN_MINOR_VERSION);
+#endif
+  return name.c_str();
+}
+
+template void gemm(bool, bool, int64_t, int64_t, int64_t, const float*, const float*, float, float*);
+template void gemm(bool, bool, int64_t, int64_t, int64_t, const double*, const double*, double, double*);
+
+}  // namespace tddm::ag

@@ -1,0 +1,19 @@
+// Row-major GEMM on the backend chosen at build time (CMake option TDDM_OPENBLAS).
+//   C [m, n] = beta C + op(A) op(B);  op(A) = A [m, k], or A^T with A stored [k, m]; likewise B.
+// OpenBLAS backend: one single-threaded call per fixed tile of C, the tiles in parallel. Each
+//   element of C is one call's whole k-sum and the tiling depends on the shape only, so the bits do
+//   not depend on the thread count (OpenBLAS's own threading splits differently at each count and
+//   changes them). At the model's shapes it runs 1.2-1.4x Eigen's speed (docs/performance.md).
+// Eigen backend: one Eigen product over the whole matrix (Eigen parallelizes it the same way).
+#pragma once
+#include <cstdint>
+
+namespace tddm::ag {
+
+template <class T>
+void gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C);
+
+// "openblas, one thread per tile (OpenBLAS 0.3.21 ...)" or "eigen 3.4.0": what `tddm bench` prints beside its figures.
+const char* gemm_backend();
+
+}  // namespace tddm::ag
