@@ -13,20 +13,24 @@ namespace tddm::ag {
 
 namespace {
 
-// Tiles of C: 128 rows; a matrix of fewer than 4 row tiles (a weight gradient [N, K] has few rows)
-// is also cut into 48-column tiles so that both cores get work. Multiples of 16 keep the kernels'
-// full-width paths.
+// Tiles of C: about 128 rows; a matrix of fewer than 4 row tiles (a weight gradient [N, K] has few
+// rows) is also cut into columns of about 48, so that both cores get work. Tiles of one matrix are
+// equal in size (the last one at most a little smaller), so that two threads finish together.
 constexpr int64_t kTileRows = 128, kTileColsNarrow = 48, kMinRowTiles = 4;
 
 struct Tiling {
   int64_t rows, cols, row_tiles, col_tiles;
 };
 
+int64_t ceil_div(int64_t a, int64_t b) { return (a + b - 1) / b; }
+
 Tiling tiling_for(int64_t m, int64_t n) {
-  Tiling t{kTileRows, n, (m + kTileRows - 1) / kTileRows, 1};
+  Tiling t{m, n, ceil_div(m, kTileRows), 1};
+  t.rows = ceil_div(m, t.row_tiles);
+  t.row_tiles = ceil_div(m, t.rows);
   if (t.row_tiles < kMinRowTiles && n > kTileColsNarrow) {
-    t.cols = kTileColsNarrow;
-    t.col_tiles = (n + kTileColsNarrow - 1) / kTileColsNarrow;
+    t.cols = ceil_div(n, ceil_div(n, kTileColsNarrow));
+    t.col_tiles = ceil_div(n, t.cols);
   }
   return t;
 }
@@ -96,7 +100,12 @@ void gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* 
 
 const char* gemm_backend() {
 #ifdef TDDM_WITH_OPENBLAS
-  static const std::string name = std::string("openblas, one thread per tile (") + openblas_get_config() + ")";
+  // "OpenBLAS 0.3.21 NO_LAPACKE DYNAMIC_ARCH ...": its first two words.
+  static const std::string name = [] {
+    const std::string config = openblas_get_config();
+    const size_t space = config.find(' ', config.find(' ') + 1);
+    return config.substr(0, space) + ", one thread per tile";
+  }();
 #else
   static const std::string name = "eigen " + std::to_string(EIGEN_WORLD_VERSION) + "." +
                                   std::to_string(EIGEN_MAJOR_VERSION) + "." + std::to_string(EIGEN_MINOR_VERSION);

@@ -13,7 +13,7 @@ namespace tddm::ag {
 template <class T>
 void gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C);
 
-// "openblas, one thread per tile (OpenBLAS 0.3.21 ...)" or "eigen 3.4.0": what `tddm bench` prints beside its figures.
+// "OpenBLAS 0.3.21, one thread per tile" or "eigen 3.4.0": what `tddm bench` prints beside its figures.
 const char* gemm_backend();
 
 }  // namespace tddm::ag

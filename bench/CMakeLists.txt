@@ -4,6 +4,7 @@ add_library(tddm_bench STATIC
   timing.cpp
   reference.cpp
   ops.cpp
+  peak.cpp
   model.cpp
   plan.cpp
   planners.cpp

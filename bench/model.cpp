@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <memory>
 
+#include "bench/peak.h"
 #include "bench/reference.h"
 #include "data/batch.h"
 #include "nn/model.h"
@@ -83,6 +84,14 @@ std::vector<ModelRow> torch_rows(const ModelBenchOptions& o) {
   return rows;
 }
 
+double sum_over_ranks(double mine) {
+  std::vector<double> all(size_t(dist::world().size));
+  dist::allgather(&mine, sizeof(double), all.data());
+  double s = 0;
+  for (double v : all) s += v;
+  return s;
+}
+
 }  // namespace
 
 ModelBench run_model_bench(const ModelBenchOptions& o) {
@@ -111,12 +120,19 @@ ModelBench run_model_bench(const ModelBenchOptions& o) {
     const double step_s = median_seconds([&] { step.run(part, o.batch, 1, k++); }, o.step_timing);
     const double comm_s = dist::take_comm_seconds() / double(std::max<int64_t>(1, k));
     const double lat = median_seconds([&] { forward_once(model, tape, single); }, o.latency_timing);
-    out.rows.push_back({impl, threads, step_s * 1e3, double(o.batch) / step_s, lat * 1e3, comm_s * 1e3});
+    // Every rank steps its part: the whole job's FLOPs over its wall time against all ranks' cores.
+    out.step_flops = 3.0 * sum_over_ranks(step.forward_flops());
+    const double peak = peak_for_threads(threads) * dist::world().size;
+    out.rows.push_back({impl, threads, step_s * 1e3, double(o.batch) / step_s, lat * 1e3, comm_s * 1e3,
+                        out.step_flops / step_s * 1e-9 / peak});
   }
   set_num_threads(restore);
   if (o.profile) out.profile = profile_steps(model, *objective, batch);
   if (o.torch)
-    for (ModelRow& r : torch_rows(o)) out.rows.push_back(std::move(r));
+    for (ModelRow& r : torch_rows(o)) {
+      r.peak_fraction = out.step_flops / (r.step_ms * 1e-3) * 1e-9 / peak_for_threads(r.threads);
+      out.rows.push_back(std::move(r));
+    }
   return out;
 }
 

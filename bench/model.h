@@ -27,6 +27,7 @@ struct ModelRow {
   int threads;
   double step_ms, samples_per_s, latency_ms;
   double comm_ms = 0;  // per step in collectives (under mpirun; waiting for the slowest rank included)
+  double peak_fraction = 0;  // model FLOPs per second over the measured FMA peak at `threads` (bench/peak.h)
 };
 
 struct OpProfileRow {
@@ -38,6 +39,9 @@ struct OpProfileRow {
 struct ModelBench {
   int64_t parameters = 0;
   int anchors = 0;
+  // Model FLOPs of one training step: 3x the forward FLOPs of the GEMM-bound ops the tapes count
+  // (linear, matmul, attention; a backward pass is twice its forward), nothing for elementwise ops.
+  double step_flops = 0;
   std::vector<ModelRow> rows;
   std::vector<OpProfileRow> profile;  // slowest first; empty unless asked for
 };

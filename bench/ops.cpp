@@ -1,5 +1,6 @@
 #include "bench/ops.h"
 
+#include "autograd/gemm.h"
 #include "autograd/kernels.h"
 #include "autograd/ops.h"
 #include "util/error.h"
@@ -20,16 +21,11 @@ Buffer<float> random(Shape s, Rng& rng) {
   return b;
 }
 
-// Plain Eigen C = A B^T with A [M, K], B [N, K].
+// The build's plain GEMM (autograd/gemm.h) C = A B^T with A [M, K], B [N, K].
 double gemm_seconds(const LinearShape& s, const TimingOptions& timing) {
   Rng rng(1);
   Buffer<float> A = random({s.M, s.K}, rng), B = random({s.N, s.K}, rng), C({s.M, s.N});
-  return median_seconds(
-      [&] {
-        ag::MatMap<float>(C.data(), s.M, s.N).noalias() =
-            ag::ConstMatMap<float>(A.data(), s.M, s.K) * ag::ConstMatMap<float>(B.data(), s.N, s.K).transpose();
-      },
-      timing);
+  return median_seconds([&] { ag::gemm<float>(false, true, s.M, s.N, s.K, A.data(), B.data(), 0.0f, C.data()); }, timing);
 }
 
 void bench_linear(const LinearShape& s, int threads, const TimingOptions& timing, std::vector<OpRow>& rows) {

@@ -1,5 +1,5 @@
 // tddm bench ops: achieved GFLOP/s of the engine's GEMM-bound ops (linear, attention; forward and
-// backward) at the model's shapes, next to a plain Eigen GEMM of the same size measured in the same run.
+// backward) at the model's shapes, next to the build's plain GEMM of the same size measured in the same run.
 #pragma once
 #include <cstdint>
 #include <string>
@@ -37,7 +37,7 @@ struct OpRow {
   double flops;        // of this pass
   double ms;           // median per call
   double gflops;       // flops / time
-  double gemm_gflops;  // the yardstick: plain Eigen GEMMs of the same size
+  double gemm_gflops;  // the yardstick: plain GEMMs of the same size (the build's backend; attention: Eigen)
 };
 
 // Rows in the order threads x (linear shapes, attention shapes) x (fwd, bwd); restores the thread count.

@@ -1,11 +1,15 @@
 // tddm bench ops|model|plan|planners|data: the drivers live in bench/ (they measure and return rows);
 // here each subcommand parses its options and prints the rows as a table or as JSON lines.
+#include <algorithm>
 #include <cstdio>
+
+#include "autograd/gemm.h"
 
 #include "bench/comm.h"
 #include "bench/data.h"
 #include "bench/model.h"
 #include "bench/ops.h"
+#include "bench/peak.h"
 #include "bench/plan.h"
 #include "bench/planners.h"
 #include "cli/cli.h"
@@ -21,17 +25,55 @@ void print_ops(const std::vector<bench::OpRow>& rows, bool json) {
   for (const auto& r : rows)
     if (json)
       std::printf("{\"op\": \"%s\", \"shape\": \"%s\", \"pass\": \"%s\", \"threads\": %d, \"ms\": %.4f, \"gflops\": %.2f, "
-                  "\"gemm_gflops\": %.2f, \"ratio\": %.3f}\n",
+                  "\"gemm_gflops\": %.2f, \"ratio\": %.3f, \"peak_fraction\": %.3f}\n",
                   r.op.c_str(), r.shape.c_str(), r.pass.c_str(), r.threads, r.ms, r.gflops, r.gemm_gflops,
-                  r.gflops / r.gemm_gflops);
+                  r.gflops / r.gemm_gflops, r.gflops / bench::peak_for_threads(r.threads));
   if (json) return;
-  std::printf("%s\n%-10s %-20s %-4s %7s %10s %8s %11s %7s\n", bench::cpu_model().c_str(), "op", "shape", "pass", "threads",
-              "ms", "GFLOP/s", "GEMM GF/s", "ratio");
+  std::printf("%s, GEMM backend %s\n%-10s %-20s %-4s %7s %10s %8s %11s %7s %6s\n", bench::cpu_model().c_str(),
+              ag::gemm_backend(), "op", "shape", "pass", "threads", "ms", "GFLOP/s", "GEMM GF/s", "ratio", "peak");
   for (const auto& r : rows)
-    std::printf("%-10s %-20s %-4s %7d %10.4f %8.1f %11.1f %7.2f\n", r.op.c_str(), r.shape.c_str(), r.pass.c_str(),
-                r.threads, r.ms, r.gflops, r.gemm_gflops, r.gflops / r.gemm_gflops);
-  std::printf("(linear MxKxN: x [M, K], W [N, K]; bwd counts both GEMMs, 2x the forward FLOPs; GEMM = plain Eigen\n"
-              " A B^T of the forward's size; attention's yardstick is its own QK^T and PV GEMMs, plain Eigen.)\n");
+    std::printf("%-10s %-20s %-4s %7d %10.4f %8.1f %11.1f %7.2f %6.2f\n", r.op.c_str(), r.shape.c_str(), r.pass.c_str(),
+                r.threads, r.ms, r.gflops, r.gemm_gflops, r.gflops / r.gemm_gflops, r.gflops / bench::peak_for_threads(r.threads));
+  std::printf("(linear MxKxN: x [M, K], W [N, K]; bwd counts both GEMMs, 2x the forward FLOPs; GEMM = the backend's\n"
+              " plain A B^T of the forward's size; attention's yardstick is its own QK^T and PV GEMMs, plain Eigen;\n"
+              " peak = GFLOP/s over the FMA peak measured at that thread count, as tddm bench peak measures it.)\n");
+}
+
+void print_peak(const bench::PeakBench& b, bool json) {
+  const bench::PeakAssumption& a = b.assumed;
+  if (json) {
+    for (size_t i = 0; i < b.threads.size(); ++i)
+      std::printf("{\"kind\": \"fma_peak\", \"threads\": %d, \"measured_gflops\": %.2f, \"assumed_gflops\": %.2f}\n",
+                  b.threads[i], b.measured[i], a.gflops_per_core() * b.threads[i]);
+    for (const auto& r : b.gemm)
+      std::printf("{\"kind\": \"gemm\", \"backend\": \"%s\", \"shape\": \"%s\", \"threads\": %d, \"gflops\": %.2f}\n",
+                  r.backend.c_str(), r.shape.c_str(), r.threads, r.gflops);
+    return;
+  }
+  std::printf("%s, build %s (%d fp32 lanes)\nassumed peak per core: %d lanes x %d FMA units x 2 FLOP x %.3f GHz = %.1f GFLOP/s\n"
+              "  (FMA units assumed; clock from %s)\n",
+              bench::cpu_model().c_str(), a.isa.c_str(), a.lanes, a.lanes, a.fma_units, a.ghz, a.gflops_per_core(),
+              a.clock_source.c_str());
+  std::printf("%7s %18s %17s %9s\n", "threads", "measured GFLOP/s", "assumed GFLOP/s", "ratio");
+  for (size_t i = 0; i < b.threads.size(); ++i)
+    std::printf("%7d %18.1f %17.1f %9.2f\n", b.threads[i], b.measured[i], a.gflops_per_core() * b.threads[i],
+                b.measured[i] / (a.gflops_per_core() * b.threads[i]));
+  std::printf("\nGEMM at the model's shapes (nt: C = A B^T, a linear's forward; tn: C = A^T B, its weight gradient)\n");
+  std::printf("%-40s %-16s %7s %9s %12s\n", "backend", "MxKxN", "threads", "GFLOP/s", "of measured");
+  for (const auto& r : b.gemm) {
+    const size_t i = size_t(std::find(b.threads.begin(), b.threads.end(), r.threads) - b.threads.begin());
+    std::printf("%-40s %-16s %7d %9.1f %12.2f\n", r.backend.c_str(), r.shape.c_str(), r.threads, r.gflops,
+                r.gflops / b.measured[i]);
+  }
+}
+
+void add_peak(CLI::App& bench_cmd) {
+  static std::vector<int> threads{1, 2};
+  static bool json = false;
+  auto* cmd = bench_cmd.add_subcommand("peak", "the CPU's fp32 FMA peak (measured and assumed) and GEMM at the model's shapes");
+  cmd->add_option("--threads", threads, "thread counts to measure")->delimiter(',')->capture_default_str()->check(CLI::Range(1, 64));
+  cmd->add_flag("--json", json, "one JSON object per line");
+  cmd->callback([] { print_peak(bench::run_peak_bench(threads), json); });
 }
 
 void add_ops(CLI::App& bench_cmd) {
@@ -46,21 +88,25 @@ void print_model(const bench::ModelBenchOptions& o, const bench::ModelBench& m, 
   if (json) {
     for (const auto& r : m.rows)
       std::printf("{\"config\": \"%s\", \"impl\": \"%s\", \"batch\": %d, \"threads\": %d, \"step_ms\": %.3f, "
-                  "\"samples_per_s\": %.1f, \"latency_ms\": %.3f}\n",
-                  o.config.c_str(), r.impl.c_str(), o.batch, r.threads, r.step_ms, r.samples_per_s, r.latency_ms);
+                  "\"samples_per_s\": %.1f, \"latency_ms\": %.3f, \"peak_fraction\": %.4f, \"step_gflop\": %.3f}\n",
+                  o.config.c_str(), r.impl.c_str(), o.batch, r.threads, r.step_ms, r.samples_per_s, r.latency_ms,
+                  r.peak_fraction, m.step_flops * 1e-9);
     return;
   }
   if (!m.profile.empty()) {
     std::printf("%-22s %8s %12s %12s\n", "op (3 steps)", "calls", "forward ms", "backward ms");
     for (const auto& p : m.profile) std::printf("%-22s %8lld %12.1f %12.1f\n", p.op.c_str(), (long long)p.calls, p.forward_ms, p.backward_ms);
   }
-  std::printf("model %s (%lld parameters), batch %d, occupancy 20 agents / 3 static / 40 lanes, M = %d anchors, %s\n",
-              o.config.c_str(), (long long)m.parameters, o.batch, m.anchors, bench::cpu_model().c_str());
+  std::printf("model %s (%lld parameters), batch %d, occupancy 20 agents / 3 static / 40 lanes, M = %d anchors, %s\n"
+              "training step: %.2f model GFLOP (3x the forward GEMM FLOPs), GEMM backend %s\n",
+              o.config.c_str(), (long long)m.parameters, o.batch, m.anchors, bench::cpu_model().c_str(), m.step_flops * 1e-9,
+              ag::gemm_backend());
   const bool ranks = dist::world().size > 1;
-  std::printf("%-32s %7s %14s %11s %22s%s\n", "implementation", "threads", "train step ms", "samples/s", "batch-1 forward ms",
-              ranks ? "   comm ms/step" : "");
+  std::printf("%-32s %7s %14s %11s %22s %13s%s\n", "implementation", "threads", "train step ms", "samples/s",
+              "batch-1 forward ms", "step / peak", ranks ? "   comm ms/step" : "");
   for (const auto& r : m.rows) {
-    std::printf("%-32s %7d %14.1f %11.1f %22.2f", r.impl.c_str(), r.threads, r.step_ms, r.samples_per_s, r.latency_ms);
+    std::printf("%-32s %7d %14.1f %11.1f %22.2f %13.3f", r.impl.c_str(), r.threads, r.step_ms, r.samples_per_s, r.latency_ms,
+                r.peak_fraction);
     if (ranks) std::printf(" %15.2f", r.comm_ms);
     std::printf("\n");
   }
@@ -205,6 +251,7 @@ void add_comm(CLI::App& bench_cmd) {
 void add_bench_command(CLI::App& app) {
   auto* bench_cmd = app.add_subcommand("bench", "benchmarks: figures printed, never asserted");
   bench_cmd->require_subcommand(1);
+  add_peak(*bench_cmd);
   add_ops(*bench_cmd);
   add_model(*bench_cmd);
   add_plan(*bench_cmd);

@@ -59,6 +59,12 @@ std::pair<int, int> ShardedStep::rank_part(int batch_size) const {
   return {int(int64_t(first_shard_) * batch_size / S), int(int64_t(first_shard_ + L) * batch_size / S)};
 }
 
+double ShardedStep::forward_flops() const {
+  double f = 0;
+  for (const auto& t : tapes_) f += t->flops();
+  return f;
+}
+
 StepResult ShardedStep::run(const data::SceneBatch& part, int batch_size, uint64_t seed, int64_t step) {
   const int S = shards_, L = int(tapes_.size()), B = batch_size;
   TDDM_CHECK(B >= S, "train: a batch of ", B, " samples cannot fill ", S, " shards");

@@ -32,6 +32,8 @@ class ShardedStep {
   StepResult run(const data::SceneBatch& part, int batch_size, uint64_t seed, int64_t step);
   StepResult run(const data::SceneBatch& batch, uint64_t seed, int64_t step) { return run(batch, batch.size, seed, step); }
   int shards() const { return shards_; }
+  // Forward FLOPs of the GEMM-bound ops in this rank's shards at the last run() (the tapes' counters).
+  double forward_flops() const;
   // Batch positions [first, last) of this rank's shards in a batch of batch_size samples.
   std::pair<int, int> rank_part(int batch_size) const;
 

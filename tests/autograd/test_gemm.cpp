@@ -85,7 +85,7 @@ TEST(Gemm, SameBitsWhateverTheThreadCountAndWithTwoCallersAtOnce) {
 
 TEST(Gemm, NamesItsBackend) {
   const std::string name = gemm_backend();
-  EXPECT_TRUE(name.rfind("openblas", 0) == 0 || name.rfind("eigen", 0) == 0) << name;
+  EXPECT_TRUE(name.rfind("OpenBLAS", 0) == 0 || name.rfind("eigen", 0) == 0) << name;
 }
 
 }  // namespace
