@@ -12,6 +12,9 @@ endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -march=native -DNDEBUG")
 set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -march=native -DNDEBUG")
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# Eigen never starts threads of its own: every parallel loop is the kernels' parallel_for
+# (autograd/kernels.h on util/loop_pool.h), which does not nest and does not stall under load.
+add_compile_definitions(EIGEN_DONT_PARALLELIZE)
 # AddressSanitizer + UndefinedBehaviorSanitizer (tools/test.sh builds the suite this way in
 # build-san with clang): any finding ends the test that made it.
 option(TDDM_SANITIZE "build with -fsanitize=address,undefined" OFF)

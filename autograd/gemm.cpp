@@ -61,41 +61,64 @@ void blas_tile(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const double* 
   cblas_dgemm(CblasRowMajor, ta ? CblasTrans : CblasNoTrans, tb ? CblasTrans : CblasNoTrans, int(mr), int(nc), int(k),
               1.0, a, int(ta ? m : k), b, int(tb ? k : n), beta, C + r0 * n + c0, int(n));
 }
-#else
-// op(X) as an Eigen expression: X stored [r, c] row-major, transposed or not.
-template <class T, class F>
-void with_op(const T* X, bool trans, int64_t r, int64_t c, F&& f) {
-  if (trans) f(ConstMatMap<T>(X, c, r).transpose());
-  else f(ConstMatMap<T>(X, r, c));
-}
 #endif
 
-}  // namespace
-
+// The same tile on Eigen (single-threaded: the build sets EIGEN_DONT_PARALLELIZE).
 template <class T>
-void gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C) {
+void eigen_tile(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C, int64_t r0,
+                int64_t mr, int64_t c0, int64_t nc) {
+  using Strided = Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>, 0, Eigen::OuterStride<>>;
+  Eigen::Map<Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>, 0, Eigen::OuterStride<>> Ct(
+      C + r0 * n + c0, mr, nc, Eigen::OuterStride<>(n));
+  auto product = [&](const auto& Ao, const auto& Bo) {
+    if (beta == T(0)) Ct.noalias() = Ao * Bo;
+    else if (beta == T(1)) Ct.noalias() += Ao * Bo;
+    else Ct = beta * Ct + Ao * Bo;
+  };
+  auto with_b = [&](const auto& Ao) {
+    if (tb) product(Ao, Strided(B + c0 * k, nc, k, Eigen::OuterStride<>(k)).transpose());
+    else product(Ao, Strided(B + c0, k, nc, Eigen::OuterStride<>(n)));
+  };
+  if (ta) with_b(Strided(A + r0, k, mr, Eigen::OuterStride<>(m)).transpose());
+  else with_b(Strided(A + r0 * k, mr, k, Eigen::OuterStride<>(k)));
+}
+
+// The tiles of C in parallel, each on OpenBLAS (when built with it and asked for) or on Eigen.
+template <class T>
+void tiled_gemm(bool blas, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C) {
   if (m == 0 || n == 0) return;
   if (k == 0) {  // an empty sum: C = beta C
     for (int64_t i = 0; i < m * n; ++i) C[i] = beta == T(0) ? T(0) : beta * C[i];
     return;
   }
 #ifdef TDDM_WITH_OPENBLAS
-  one_thread_per_call();
+  if (blas) one_thread_per_call();
+#endif
   const Tiling t = tiling_for(m, n);
   parallel_for(t.row_tiles * t.col_tiles, t.rows * t.cols * k * 2, [&](int64_t tile) {
     const int64_t r0 = (tile / t.col_tiles) * t.rows, c0 = (tile % t.col_tiles) * t.cols;
-    blas_tile(trans_a, trans_b, m, n, k, A, B, beta, C, r0, std::min(t.rows, m - r0), c0, std::min(t.cols, n - c0));
-  });
-#else
-  MatMap<T> Cm(C, m, n);
-  with_op(A, trans_a, m, k, [&](auto Am) {
-    with_op(B, trans_b, k, n, [&](auto Bm) {
-      if (beta == T(0)) Cm.noalias() = Am * Bm;
-      else if (beta == T(1)) Cm.noalias() += Am * Bm;
-      else Cm = beta * Cm + Am * Bm;
-    });
-  });
+    const int64_t mr = std::min(t.rows, m - r0), nc = std::min(t.cols, n - c0);
+#ifdef TDDM_WITH_OPENBLAS
+    if (blas) return blas_tile(trans_a, trans_b, m, n, k, A, B, beta, C, r0, mr, c0, nc);
 #endif
+    eigen_tile(trans_a, trans_b, m, n, k, A, B, beta, C, r0, mr, c0, nc);
+  });
+}
+
+}  // namespace
+
+template <class T>
+void gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C) {
+#ifdef TDDM_WITH_OPENBLAS
+  tiled_gemm(true, trans_a, trans_b, m, n, k, A, B, beta, C);
+#else
+  tiled_gemm(false, trans_a, trans_b, m, n, k, A, B, beta, C);
+#endif
+}
+
+template <class T>
+void gemm_eigen(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C) {
+  tiled_gemm(false, trans_a, trans_b, m, n, k, A, B, beta, C);
 }
 
 const char* gemm_backend() {
@@ -115,5 +138,7 @@ const char* gemm_backend() {
 
 template void gemm(bool, bool, int64_t, int64_t, int64_t, const float*, const float*, float, float*);
 template void gemm(bool, bool, int64_t, int64_t, int64_t, const double*, const double*, double, double*);
+template void gemm_eigen(bool, bool, int64_t, int64_t, int64_t, const float*, const float*, float, float*);
+template void gemm_eigen(bool, bool, int64_t, int64_t, int64_t, const double*, const double*, double, double*);
 
 }  // namespace tddm::ag

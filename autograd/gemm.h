@@ -4,7 +4,8 @@
 //   element of C is one call's whole k-sum and the tiling depends on the shape only, so the bits do
 //   not depend on the thread count (OpenBLAS's own threading splits differently at each count and
 //   changes them). At the model's shapes it runs 1.2-1.4x Eigen's speed (docs/performance.md).
-// Eigen backend: one Eigen product over the whole matrix (Eigen parallelizes it the same way).
+// Eigen backend: the same tiles on single-threaded Eigen products (EIGEN_DONT_PARALLELIZE: all
+//   threading is the kernels' parallel_for).
 #pragma once
 #include <cstdint>
 
@@ -12,6 +13,10 @@ namespace tddm::ag {
 
 template <class T>
 void gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C);
+
+// The Eigen path whatever the build: bench peak measures both.
+template <class T>
+void gemm_eigen(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C);
 
 // "OpenBLAS 0.3.21, one thread per tile" or "eigen 3.4.0": what `tddm bench` prints beside its figures.
 const char* gemm_backend();

@@ -1,11 +1,14 @@
-// Shared kernel helpers: Eigen views over raw buffers, OpenMP loops that never nest, and row
+// Shared kernel helpers: Eigen views over raw buffers, parallel loops that never nest, and row
 // reductions that give the same bits whatever the thread count.
 #pragma once
 #include <omp.h>
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <type_traits>
 #include <vector>
+
+#include "util/loop_pool.h"
 
 namespace tddm::ag {
 
@@ -16,18 +19,26 @@ using ConstMatMap = Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dyn
 template <class T>
 using RowVecMap = Eigen::Map<Eigen::Matrix<T, 1, Eigen::Dynamic>>;
 
-// Runs f(i) for i in [0, n), in parallel when the work (n * cost_per_item) is worth a thread team
-// and we are not already inside one (nesting oversubscribes the two cores).
+// Runs f(i) for i in [0, n), in parallel when the work (n * cost_per_item) is worth it and we are
+// not already inside a parallel loop or an OpenMP team (nesting oversubscribes the two cores). The
+// parallel loop runs on util/loop_pool.h's pool, which does not stall when another process holds a
+// core; which thread runs an index never changes what it computes.
 template <class F>
 void parallel_for(int64_t n, int64_t cost_per_item, F&& f) {
-  // ~50-100 us of work: below that a fork/join costs more than it saves, and far more when the cores
-  // are shared with other processes.
-  const bool worth = n > 1 && n * cost_per_item >= (int64_t(1) << 17) && !omp_in_parallel() && omp_get_max_threads() > 1;
-  if (!worth) {
-    for (int64_t i = 0; i < n; ++i) f(i);
-    return;
+  // ~50-100 us of work: below that handing out blocks costs more than it saves.
+  constexpr int64_t kWorthIt = int64_t(1) << 17, kBlockCost = int64_t(1) << 15, kMaxBlocks = 64;
+  const int64_t work = n * std::max<int64_t>(1, cost_per_item);
+  const int threads = omp_get_max_threads();
+  if (n > 1 && work >= kWorthIt && threads > 1 && !omp_in_parallel() && !in_pool_loop()) {
+    // Blocks of about kBlockCost each, at least one per thread and at most kMaxBlocks: small blocks
+    // bound how long the caller waits for a worker descheduled in the middle of one.
+    const int64_t blocks = std::min({n, kMaxBlocks, std::max<int64_t>(threads, work / kBlockCost)});
+    auto run_block = [](void* ctx, int64_t begin, int64_t end) {
+      auto& fn = *static_cast<std::remove_reference_t<F>*>(ctx);
+      for (int64_t i = begin; i < end; ++i) fn(i);
+    };
+    if (LoopPool::get().run(n, blocks, threads, run_block, &f)) return;
   }
-#pragma omp parallel for schedule(static)
   for (int64_t i = 0; i < n; ++i) f(i);
 }
 

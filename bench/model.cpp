@@ -113,7 +113,7 @@ ModelBench run_model_bench(const ModelBenchOptions& o) {
   const auto [first, last] = step.rank_part(o.batch);
   const data::SceneBatch part = dist::world().size > 1 ? train::slice_batch(batch, first, last) : batch;
   const std::string impl = dist::world().size > 1 ? cat("tddm (ours), ", dist::world().size, " ranks") : "tddm (ours)";
-  for (int threads : o.threads) {
+  auto measure = [&](const std::string& impl, int threads) {
     set_num_threads(threads);
     int64_t k = 0;
     dist::take_comm_seconds();
@@ -125,6 +125,11 @@ ModelBench run_model_bench(const ModelBenchOptions& o) {
     const double peak = peak_for_threads(threads) * dist::world().size;
     out.rows.push_back({impl, threads, step_s * 1e3, double(o.batch) / step_s, lat * 1e3, comm_s * 1e3,
                         out.step_flops / step_s * 1e-9 / peak});
+  };
+  for (int threads : o.threads) measure(impl, threads);
+  if (o.load) {
+    const BusyCore busy;
+    for (int threads : o.threads) measure(impl + ", one core busy", threads);
   }
   set_num_threads(restore);
   if (o.profile) out.profile = profile_steps(model, *objective, batch);

@@ -19,11 +19,12 @@ struct ModelBenchOptions {
   std::vector<int> threads{1, 2};
   bool torch = false;                   // also the PyTorch reference's rows
   bool profile = false;                 // time per op kind (1 thread, 1 shard, 3 steps)
+  bool load = false;                    // also every thread count again with another process busy on one core
   TimingOptions step_timing{5, 0.2}, latency_timing{7, 0.1};
 };
 
 struct ModelRow {
-  std::string impl;  // "tddm (ours)" or "torch VERSION"
+  std::string impl;  // "tddm (ours)" (", one core busy" under --load) or "torch VERSION"
   int threads;
   double step_ms, samples_per_s, latency_ms;
   double comm_ms = 0;  // per step in collectives (under mpirun; waiting for the slowest rank included)

@@ -104,15 +104,8 @@ void gemm_rows(const std::string& backend, bool eigen, int threads, const Timing
     for (float& v : B) v = float(rng.uniform(-1, 1));
     const double s = median_seconds(
         [&] {
-          if (!eigen) {
-            ag::gemm<float>(f.tn, !f.tn, f.m, f.n, f.k, A.data(), B.data(), 0.0f, C.data());
-          } else if (f.tn) {  // A stored [k, m], B [k, n]
-            ag::MatMap<float>(C.data(), f.m, f.n).noalias() =
-                ag::ConstMatMap<float>(A.data(), f.k, f.m).transpose() * ag::ConstMatMap<float>(B.data(), f.k, f.n);
-          } else {
-            ag::MatMap<float>(C.data(), f.m, f.n).noalias() =
-                ag::ConstMatMap<float>(A.data(), f.m, f.k) * ag::ConstMatMap<float>(B.data(), f.n, f.k).transpose();
-          }
+          if (eigen) ag::gemm_eigen<float>(f.tn, !f.tn, f.m, f.n, f.k, A.data(), B.data(), 0.0f, C.data());
+          else ag::gemm<float>(f.tn, !f.tn, f.m, f.n, f.k, A.data(), B.data(), 0.0f, C.data());
         },
         timing);
     rows.push_back({backend, cat(f.m, "x", f.k, "x", f.n, f.tn ? " tn" : " nt"), threads, 2.0 * f.m * f.n * f.k / s * 1e-9});

@@ -9,6 +9,7 @@
 #include "infer/sampler.h"
 #include "nn/scene_buffers.h"
 #include "util/error.h"
+#include "util/loop_pool.h"
 #include "util/rng.h"
 
 namespace tddm::bench {
@@ -72,16 +73,25 @@ PlanBench run_plan_bench(const PlanBenchOptions& o) {
   out.paths = sampler.paths();
   out.anchors = cfg.decoder.anchors;
   const int restore = num_threads();
-  for (int threads : o.threads) {
-    set_num_threads(threads);
-    for (int i = 0; i < 3; ++i) plan_once();  // warm-up
-    std::vector<double> ms;
-    for (int i = 0; i < o.calls; ++i) {
-      Timer t;
-      plan_once();
-      ms.push_back(t.ms());
+  auto measure = [&](bool loaded) {
+    for (int threads : o.threads) {
+      set_num_threads(threads);
+      for (int i = 0; i < 3; ++i) plan_once();  // warm-up
+      const int64_t stalls_before = LoopPool::get().stalls();
+      std::vector<double> ms;
+      for (int i = 0; i < o.calls; ++i) {
+        Timer t;
+        plan_once();
+        ms.push_back(t.ms());
+      }
+      out.rows.push_back({loaded ? "tddm (ours), one core busy" : "tddm (ours)", threads, percentile(ms, 50),
+                          percentile(ms, 99), loaded, LoopPool::get().stalls() - stalls_before});
     }
-    out.rows.push_back({"tddm (ours)", threads, percentile(ms, 50), percentile(ms, 99)});
+  };
+  measure(false);
+  if (o.load) {
+    const BusyCore busy;
+    measure(true);
   }
   set_num_threads(restore);
   if (o.torch) {

@@ -13,12 +13,15 @@ struct PlanBenchOptions {
   int calls = 50;      // timed calls per thread count
   std::vector<int> threads{1, 2};
   bool torch = false;
+  bool load = false;   // also every thread count again with another process busy on one core
 };
 
 struct PlanRow {
   std::string impl;
   int threads;
   double median_ms, p99_ms;
+  bool loaded = false;    // measured with another process busy on one core
+  int64_t stalls = 0;     // parallel loops that waited for a descheduled worker (util/loop_pool.h)
 };
 
 struct PlanBench {

@@ -48,4 +48,17 @@ inline double percentile(std::vector<double> v, double p) {
 // "model name" of /proc/cpuinfo, or "unknown CPU".
 std::string cpu_model();
 
+// Another process busy on one core for this object's lifetime (a forked child spinning until it is
+// killed): how a planner embedded in a driving stack finds its cores. `--load` of bench plan/model.
+class BusyCore {
+ public:
+  BusyCore();
+  ~BusyCore();
+  BusyCore(const BusyCore&) = delete;
+  BusyCore& operator=(const BusyCore&) = delete;
+
+ private:
+  int pid_ = -1;
+};
+
 }  // namespace tddm::bench

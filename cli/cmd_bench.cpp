@@ -122,6 +122,7 @@ void add_model(CLI::App& bench_cmd) {
   cmd->add_option("--threads", o.threads, "thread counts to measure (per rank under mpirun)")->delimiter(',')->capture_default_str();
   cmd->add_flag("--json", json, "one JSON object per line");
   cmd->add_flag("--profile", o.profile, "print time per op kind");
+  cmd->add_flag("--load", o.load, "also measure with another process busy on one core");
   cmd->add_flag("--torch", o.torch, "also run the PyTorch reference (tests/reference/bench_ref.py) in the same table");
   cmd->add_option("overrides", o.overrides, "key=value overrides of the config");
   cmd->callback([] { print_model(o, bench::run_model_bench(o), json); });
@@ -131,13 +132,18 @@ void print_plan(const bench::PlanBench& p, int calls, bool json) {
   for (const auto& r : p.rows)
     if (json)
       std::printf("{\"model\": \"%s\", \"impl\": \"%s\", \"threads\": %d, \"steps\": %d, \"paths\": %d, \"median_ms\": %.3f, "
-                  "\"p99_ms\": %.3f}\n",
-                  p.what.c_str(), r.impl.c_str(), r.threads, p.steps, p.paths, r.median_ms, r.p99_ms);
+                  "\"p99_ms\": %.3f, \"loaded\": %s, \"stalls\": %lld}\n",
+                  p.what.c_str(), r.impl.c_str(), r.threads, p.steps, p.paths, r.median_ms, r.p99_ms,
+                  r.loaded ? "true" : "false", (long long)r.stalls);
   if (json) return;
   std::printf("planning call of %s: %d solver steps, %d CFG path(s), M = %d anchors, batch 1, %d calls, %s\n", p.what.c_str(),
               p.steps, p.paths, p.anchors, calls, bench::cpu_model().c_str());
-  std::printf("%-32s %7s %10s %10s\n", "implementation", "threads", "median ms", "p99 ms");
-  for (const auto& r : p.rows) std::printf("%-32s %7d %10.2f %10.2f\n", r.impl.c_str(), r.threads, r.median_ms, r.p99_ms);
+  std::printf("%-32s %7s %10s %10s %8s\n", "implementation", "threads", "median ms", "p99 ms", "stalls");
+  for (const auto& r : p.rows)
+    std::printf("%-32s %7d %10.2f %10.2f %8lld\n", r.impl.c_str(), r.threads, r.median_ms, r.p99_ms, (long long)r.stalls);
+  if (std::any_of(p.rows.begin(), p.rows.end(), [](const auto& r) { return r.loaded; }))
+    std::printf("(one core busy: a forked process spinning beside the calls; stalls: parallel loops that waited for a\n"
+                " worker the OS had descheduled, each followed by 50 ms of loops on the calling thread alone)\n");
 }
 
 void add_plan(CLI::App& bench_cmd) {
@@ -149,6 +155,7 @@ void add_plan(CLI::App& bench_cmd) {
   cmd->add_option("--calls", o.calls, "timed calls per thread count")->capture_default_str();
   cmd->add_flag("--json", json, "one JSON object per line");
   cmd->add_flag("--torch", o.torch, "also time the PyTorch reference running the same algorithm");
+  cmd->add_flag("--load", o.load, "also measure with another process busy on one core");
   cmd->callback([] { print_plan(bench::run_plan_bench(o), o.calls, json); });
 }
 

@@ -18,8 +18,8 @@ int checked_threads(int n, const std::string& what) {
   return n;
 }
 
-// Only the OpenMP setting of the calling thread: Eigen follows omp_get_max_threads() unless told a
-// global count, which would also apply inside other threads' parallel regions.
+// Only the OpenMP setting of the calling thread: the kernels' parallel_for (util/loop_pool.h) and the
+// OpenMP loops follow omp_get_max_threads(); Eigen starts no threads of its own (EIGEN_DONT_PARALLELIZE).
 void set_num_threads(int n) {
   if (n <= 0) return;
   omp_set_num_threads(checked_threads(n, "threads"));

@@ -1,0 +1,43 @@
+// The worker pool behind the kernels' parallel loops (autograd/kernels.h: parallel_for), built to
+// stay fast when another process holds one of the cores, as it always does for a planner embedded in
+// a driving stack. An OpenMP team ends every loop at a barrier that waits for every thread, so one
+// thread the OS has descheduled stalls each loop for a time slice (a 2-thread batch-1 forward took
+// 904 ms under such load against 6.8 ms on 1 thread). Here:
+//   - the loop is cut into blocks that the calling thread and the workers claim from one counter, and
+//     the call returns when every block is done: a worker that never got the CPU is not waited for;
+//   - a worker descheduled while it holds a block does make the caller wait; when that wait is long
+//     (a time slice, not the microseconds of a normal join), loops run on the caller alone for the
+//     next 50 ms and then try the workers again.
+// Which thread runs a block never changes what the block computes, so the bits do not depend on it.
+#pragma once
+#include <cstdint>
+
+namespace tddm {
+
+class LoopPool {
+ public:
+  using Fn = void (*)(void* ctx, int64_t begin, int64_t end);
+  static LoopPool& get();
+
+  // fn(ctx, begin, end) over blocks covering [0, n), on the caller and up to threads - 1 workers.
+  // Returns false without running anything when the pool serves another caller's loop, or while it
+  // backs off after a stall: the caller then runs the loop itself.
+  bool run(int64_t n, int64_t blocks, int threads, Fn fn, void* ctx);
+
+  // Loops since the start that waited a time slice for a descheduled worker (bench plan --load).
+  int64_t stalls() const;
+
+  LoopPool(const LoopPool&) = delete;
+  LoopPool& operator=(const LoopPool&) = delete;
+
+ private:
+  LoopPool();
+  ~LoopPool();
+  struct State;
+  State* s_;
+};
+
+// True on a thread while it runs a pool loop's block: a loop inside it runs serially.
+bool in_pool_loop();
+
+}  // namespace tddm
