@@ -91,5 +91,7 @@ template <class T> Var<T> bce_with_logits(Var<T> logits, const Tensor<T>& target
 template <class T> Var<T> timestep_embedding(Tape<T>& tape, const std::vector<T>& t, int dim, double max_period = 1e4);
 // Inverted dropout with keep-mask drawn from the seed stream; identity when p == 0.
 template <class T> Var<T> dropout(Var<T> x, double p, uint64_t seed);
+// dropout(gelu(x, approx), p, seed) in one op, with the same mask (the MLP's activation and dropout).
+template <class T> Var<T> gelu_dropout(Var<T> x, GeluApprox approx, double p, uint64_t seed);
 
 }  // namespace tddm::ag

@@ -1,4 +1,6 @@
-// Losses (L1, MSE, BCE with logits), the sinusoidal timestep embedding and dropout.
+// Losses (L1, MSE, BCE with logits), the sinusoidal timestep embedding, dropout and GELU + dropout.
+#include <unsupported/Eigen/SpecialFunctions>
+
 #include <cmath>
 
 #include "autograd/broadcast.h"
@@ -151,6 +153,72 @@ void for_chunks(int64_t n, F&& body) {
 }
 }  // namespace
 
+// ----------------------------------------------------------------------------------------------
+// gelu_dropout: y = gelu(x) * m / (1 - p), the MLP's activation and the dropout after it in one pass
+//   d = gelu'(x) * m / (1 - p) is saved in the forward, so the backward is dx += dy * d: no erf, exp
+//   or mask hash again, and no gelu output and gradient between two ops.
+//   erf:  gelu = x Phi(x),                 gelu' = Phi(x) + x phi(x)
+//   tanh: gelu = 0.5 x (1 + tanh(u)),      gelu' = 0.5 (1 + th) + 0.5 x (1 - th^2) sqrt(2/pi) (1 + 3 0.044715 x^2)
+// The mask is dropout()'s: the same seed drops the same elements.
+// saved[0] = d; iarg[0] = seed, iarg[1] = threshold, iarg[2] = 1 for tanh; farg[0] = 1 / (1 - p)
+
+namespace {
+template <class T>
+void gelu_dropout_chunk(const T* x, T* y, T* d, int64_t begin, int64_t end, bool tanh_form, uint64_t seed, uint32_t thr,
+                        T scale) {
+  constexpr int64_t kPiece = 1024;
+  alignas(64) T mask[kPiece];
+  using A = Eigen::Array<T, Eigen::Dynamic, 1>;
+  for (int64_t b = begin; b < end; b += kPiece) {
+    const int64_t len = std::min(kPiece, end - b);
+    for (int64_t i = 0; i < len; ++i) mask[i] = keep_scale(seed, b + i, thr, scale);
+    const Eigen::Map<const A> xa(x + b, len), m(mask, len);
+    Eigen::Map<A> ya(y + b, len), da(d + b, len);
+    if (tanh_form) {
+      const A th = (T(0.7978845608028654) * (xa + T(0.044715) * xa * xa * xa)).tanh();
+      ya = T(0.5) * xa * (T(1) + th) * m;
+      da = (T(0.5) * (T(1) + th) + T(0.5) * xa * (T(1) - th * th) * T(0.7978845608028654) * (T(1) + T(3 * 0.044715) * xa * xa)) * m;
+    } else {
+      const A cdf = T(0.5) * (T(1) + (xa * T(0.7071067811865476)).erf());
+      ya = xa * cdf * m;
+      da = (cdf + xa * T(0.3989422804014327) * (T(-0.5) * xa * xa).exp()) * m;
+    }
+  }
+}
+}  // namespace
+
+template <class T>
+static void gelu_dropout_backward(Tape<T>& tape, Node<T>& n) {
+  const T* g = n.grad.data();
+  const T* d = n.saved[0].data();
+  T* gx = tape.input_grad(n, 0).data();
+  for_chunks(n.value.numel(), [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) gx[i] += g[i] * d[i];
+  });
+}
+
+template <class T>
+Var<T> gelu_dropout(Var<T> x, GeluApprox approx, double p, uint64_t seed) {
+  TDDM_CHECK(p >= 0 && p < 1, "gelu_dropout: probability ", p, " not in [0, 1)");
+  Tape<T>& tape = *x.tape();
+  Tensor<T> out = tape.alloc(x.shape()), deriv = tape.alloc(x.shape());
+  const uint32_t thr = uint32_t(std::min(4294967295.0, p * 4294967296.0));
+  const T scale = T(1.0 / (1.0 - p));
+  const bool tanh_form = approx == GeluApprox::Tanh;
+  const T* xv = x.value().data();
+  for_chunks(out.numel(), [&](int64_t begin, int64_t end) {
+    gelu_dropout_chunk<T>(xv, out.data(), deriv.data(), begin, end, tanh_form, seed, thr, scale);
+  });
+  Var<T> y = tape.record("gelu_dropout", out, {x}, gelu_dropout_backward<T>);
+  Node<T>& nd = tape.node(y);
+  nd.saved[0] = deriv;
+  nd.iarg[0] = int64_t(seed);
+  nd.iarg[1] = int64_t(thr);
+  nd.iarg[2] = tanh_form ? 1 : 0;
+  nd.farg[0] = double(scale);
+  return y;
+}
+
 template <class T>
 static void dropout_backward(Tape<T>& tape, Node<T>& n) {
   const uint64_t seed = uint64_t(n.iarg[0]);
@@ -185,7 +253,8 @@ Var<T> dropout(Var<T> x, double p, uint64_t seed) {
   template Var<T> mse_loss(Var<T>, const Tensor<T>&, const Tensor<T>&);                       \
   template Var<T> bce_with_logits(Var<T>, const Tensor<T>&, const Tensor<T>&);                \
   template Var<T> timestep_embedding(Tape<T>&, const std::vector<T>&, int, double);           \
-  template Var<T> dropout(Var<T>, double, uint64_t);
+  template Var<T> dropout(Var<T>, double, uint64_t);                                          \
+  template Var<T> gelu_dropout(Var<T>, GeluApprox, double, uint64_t);
 TDDM_INSTANTIATE(float)
 TDDM_INSTANTIATE(double)
 #undef TDDM_INSTANTIATE

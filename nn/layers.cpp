@@ -39,8 +39,11 @@ Mlp::Mlp(Registry& reg, const std::string& name, int64_t in, int64_t hidden, int
       gelu_(gelu) {}
 
 Var Mlp::forward(Context& ctx, Var x) const {
-  Var h = ag::gelu(fc1_.forward(ctx, x), gelu_ == Gelu::Erf ? ag::GeluApprox::Erf : ag::GeluApprox::Tanh);
-  h = apply_dropout(ctx, h, dropout_);
+  const ag::GeluApprox approx = gelu_ == Gelu::Erf ? ag::GeluApprox::Erf : ag::GeluApprox::Tanh;
+  const Var pre = fc1_.forward(ctx, x);
+  // Training: the activation and its dropout as one op (one pass each way; the same mask).
+  const Var h = ctx.training && dropout_ > 0 ? ag::gelu_dropout(pre, approx, dropout_, ctx.next_dropout_seed())
+                                             : ag::gelu(pre, approx);
   return apply_dropout(ctx, fc2_.forward(ctx, h), dropout_);
 }
 

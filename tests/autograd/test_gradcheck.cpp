@@ -280,6 +280,11 @@ TEST(gradcheck, Losses) {
     GraphFn fn = [](Tape<Dbl>&, const std::vector<Var<Dbl>>& v) { return ag::dropout(v[0], 0.3, 99); };
     return Case{fn, {random_buffer({odd_size(rng, 3, 5), 9}, rng)}};
   });
+  for (const auto approx : {ag::GeluApprox::Erf, ag::GeluApprox::Tanh})
+    check_trials(approx == ag::GeluApprox::Erf ? "gelu_dropout erf" : "gelu_dropout tanh", [approx](Rng& rng) {
+      GraphFn fn = [approx](Tape<Dbl>&, const std::vector<Var<Dbl>>& v) { return ag::gelu_dropout(v[0], approx, 0.3, 99); };
+      return Case{fn, {random_buffer({odd_size(rng, 3, 5), 9}, rng, -3, 3)}};
+    });
 }
 
 // The harness must catch a wrong backward: an op computing x^2 whose backward claims 2x + 0.01.

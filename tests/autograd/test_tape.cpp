@@ -136,3 +136,28 @@ TEST(Ops, AttentionIgnoresMaskedKeys) {
   for (int j = 0; j < 4; ++j) v.values()[2 * 4 + j] = 100.0f, k.values()[2 * 4 + j] = -50.0f;
   EXPECT_EQ(before, run());
 }
+
+// The fused MLP activation drops the elements dropout() drops and computes what dropout(gelu(x))
+// computes, forward and backward, up to float rounding.
+TEST(GeluDropout, MatchesDropoutOfGeluWithTheSameMask) {
+  Rng rng(21);
+  Buffer<float> x({37, 129}), seed_grad({37, 129});
+  for (auto& v : x.values()) v = float(rng.uniform(-4, 4));
+  for (auto& v : seed_grad.values()) v = float(rng.uniform(-1, 1));
+  for (const auto approx : {GeluApprox::Erf, GeluApprox::Tanh}) {
+    Tape<float> fused_tape, plain_tape;
+    Buffer<float> gf({37, 129}), gp({37, 129});
+    Var<float> xf = fused_tape.param(x.view(), gf.view()), xp = plain_tape.param(x.view(), gp.view());
+    Var<float> yf = gelu_dropout(xf, approx, 0.25, 1234), yp = dropout(gelu(xp, approx), 0.25, 1234);
+    fused_tape.backward(yf, seed_grad.view());
+    plain_tape.backward(yp, seed_grad.view());
+    int dropped = 0;
+    for (int64_t i = 0; i < x.numel(); ++i) {
+      ASSERT_EQ(yf.value()[i] == 0.0f, yp.value()[i] == 0.0f) << i;
+      dropped += yp.value()[i] == 0.0f;
+      ASSERT_NEAR(yf.value()[i], yp.value()[i], 2e-6f * (1 + std::abs(yp.value()[i]))) << i;
+      ASSERT_NEAR(gf.values()[i], gp.values()[i], 2e-6f * (1 + std::abs(gp.values()[i]))) << i;
+    }
+    EXPECT_NEAR(double(dropped) / double(x.numel()), 0.25, 0.03);
+  }
+}
