@@ -1,6 +1,8 @@
 // The benchmark drivers: what they count and report (FLOPs, calls, rows, samples), never how fast.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -8,6 +10,7 @@
 #include "bench/data.h"
 #include "bench/model.h"
 #include "bench/ops.h"
+#include "bench/peak.h"
 #include "bench/plan.h"
 #include "bench/planners.h"
 #include "bench/reference.h"
@@ -99,6 +102,20 @@ TEST(BenchModel, RowsPerThreadCountAndAProfileOfTheStep) {
     has_linear |= m.profile[i].op == "linear";
   }
   EXPECT_TRUE(has_linear);
+  // Model FLOPs: the GEMMs scale with the batch (all but a few hundred FLOPs of batch-independent
+  // ones), so twice the batch is twice the FLOPs; the peak fraction is those FLOPs per second over the
+  // measured peak.
+  EXPECT_GT(m.step_flops, 0);
+  EXPECT_NEAR(m.rows[0].peak_fraction, m.step_flops / (m.rows[0].step_ms * 1e-3) * 1e-9 / peak_for_threads(1), 1e-9);
+  o.profile = false;
+  o.batch = 8;
+  o.load = true;  // and the same rows again beside a busy core
+  const ModelBench twice = run_model_bench(o);
+  EXPECT_NEAR(twice.step_flops, 2 * m.step_flops, 1e-5 * m.step_flops);
+  ASSERT_EQ(twice.rows.size(), 2u);
+  EXPECT_EQ(twice.rows[1].impl, twice.rows[0].impl + ", one core busy");
+  o.batch = 4;
+  o.load = false;
   o.shards = 5;
   EXPECT_NE(error_of([&] { run_model_bench(o); }).find("--shards 5"), std::string::npos);
 }
@@ -120,6 +137,39 @@ TEST(BenchPlan, MedianAndP99OfEveryCallOnARandomModel) {
   }
   o.model = "models/tddm-world";
   EXPECT_NE(error_of([&] { run_plan_bench(o); }).find("give --model DIR or --config"), std::string::npos);
+}
+
+// The busy core of --load: a child process of ours, running, while the object lives; gone after.
+int running_children() {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+    std::ifstream in(e.path() / "stat");
+    std::string pid, comm, state;
+    long ppid = 0;
+    if (in >> pid >> comm >> state >> ppid && ppid == long(getpid()) && state == "R") ++n;
+  }
+  return n;
+}
+
+TEST(BenchTiming, BusyCoreRunsAChildUntilItIsDestroyed) {
+  const int before = running_children();
+  {
+    const BusyCore busy;
+    EXPECT_EQ(running_children(), before + 1);
+  }
+  EXPECT_EQ(running_children(), before);
+}
+
+TEST(BenchPeak, FmaPeakAndGemmRowsPerThreadCount) {
+  const PeakAssumption a = assumed_peak();
+  EXPECT_GE(a.lanes, 1);
+  EXPECT_GT(a.ghz, 0);
+  EXPECT_NEAR(a.gflops_per_core(), a.lanes * a.fma_units * 2.0 * a.ghz, 1e-12);
+  const PeakBench b = run_peak_bench({1}, kQuick);
+  ASSERT_EQ(b.measured.size(), 1u);
+  EXPECT_GT(b.measured[0], 0);
+  ASSERT_FALSE(b.gemm.empty());
+  for (const GemmRow& r : b.gemm) EXPECT_GT(r.gflops, 0) << r.backend << " " << r.shape;
 }
 
 TEST(BenchPlanners, PlannerSpecsSplitNameAndSettings) {
