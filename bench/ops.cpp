@@ -1,8 +1,11 @@
 #include "bench/ops.h"
 
+#include <sstream>
+
 #include "autograd/gemm.h"
 #include "autograd/kernels.h"
 #include "autograd/ops.h"
+#include "bench/reference.h"
 #include "util/error.h"
 #include "util/rng.h"
 
@@ -14,6 +17,17 @@ using ag::Buffer;
 using ag::Shape;
 using ag::Tape;
 using ag::Var;
+
+std::string linear_shape_name(const LinearShape& s) { return cat(s.M, "x", s.K, "x", s.N); }
+std::string attention_shape_name(const AttentionShape& s) { return cat(s.T, "tok x ", s.H, "h x ", s.B, "b"); }
+
+// "2240,192,192" -> {2240, 192, 192}: the reference script's shape field.
+std::vector<int64_t> dims_of(const std::string& text) {
+  std::vector<int64_t> d;
+  std::stringstream in(text);
+  for (std::string part; std::getline(in, part, ',');) d.push_back(std::stoll(part));
+  return d;
+}
 
 Buffer<float> random(Shape s, Rng& rng) {
   Buffer<float> b(s);
@@ -32,7 +46,7 @@ void bench_linear(const LinearShape& s, int threads, const TimingOptions& timing
   Rng rng(2);
   Buffer<float> x = random({s.M, s.K}, rng), W = random({s.N, s.K}, rng), b = random({s.N}, rng);
   Buffer<float> gW({s.N, s.K}), gb({s.N});
-  const std::string shape = cat(s.M, "x", s.K, "x", s.N);
+  const std::string shape = linear_shape_name(s);
   const double flops = linear_flops(s);
   const double gemm = flops / gemm_seconds(s, timing) * 1e-9;
   Tape<float> tape;
@@ -59,7 +73,7 @@ void bench_attention(const AttentionShape& s, int threads, const TimingOptions& 
   const int64_t dh = D / H;
   Buffer<float> q = random({B, T, D}, rng), k = random({B, T, D}, rng), v = random({B, T, D}, rng);
   Buffer<float> mask({B, T}, 1.0f);
-  const std::string shape = cat(T, "tok x ", H, "h x ", B, "b");
+  const std::string shape = attention_shape_name(s);
   const double flops = attention_flops(s);
   // Yardstick: the same per-(batch, head) GEMMs, plain Eigen, parallel over (batch, head).
   Buffer<float> S({B * H, T, T}), O({B, T, D});
@@ -95,6 +109,37 @@ void bench_attention(const AttentionShape& s, int threads, const TimingOptions& 
   rows.push_back({"attention", shape, "bwd", threads, 2 * flops, bwd * 1e3, 2 * flops / bwd * 1e-9, gemm});
 }
 
+
+// PyTorch's rows at the same shapes and thread counts; FLOPs and the GEMM yardstick are our row's.
+void add_torch_rows(const OpsBenchPlan& plan, std::vector<OpRow>& rows) {
+  std::vector<std::string> args;
+  for (const LinearShape& s : plan.linear) args.insert(args.end(), {"--linear", cat(s.M, ",", s.K, ",", s.N)});
+  for (const AttentionShape& s : plan.attention) args.insert(args.end(), {"--attention", cat(s.B, ",", s.T, ",", s.H, ",", s.D)});
+  std::string threads;
+  for (int t : plan.threads) threads += (threads.empty() ? "" : ",") + std::to_string(t);
+  args.insert(args.end(), {"--threads", threads});
+  const json j = run_reference("bench_ops_ref.py", args, "bench ops");
+  const size_t ours = rows.size();
+  for (const auto& r : j["rows"]) {
+    const std::vector<int64_t> d = dims_of(r["shape"].get<std::string>());
+    TDDM_CHECK(d.size() == 3 || d.size() == 4, "bench ops: the reference's shape '", r["shape"].get<std::string>(), "' is not M,K,N or B,T,H,D");
+    const std::string op = r["op"].get<std::string>();
+    const std::string shape = op == "linear" ? linear_shape_name({d[0], d[1], d[2]}) : attention_shape_name({d[0], d[1], d[2], d[3]});
+    for (size_t i = 0; i < ours; ++i) {
+      const OpRow& mine = rows[i];
+      if (mine.op != op || mine.shape != shape || mine.pass != r["pass"].get<std::string>() || mine.threads != r["threads"].get<int>())
+        continue;
+      const double ms = r["ms"].get<double>();
+      OpRow t = mine;
+      t.impl = cat("torch ", j["torch"].get<std::string>());
+      t.ms = ms;
+      t.gflops = mine.flops / (ms * 1e-3) * 1e-9;
+      rows.push_back(t);
+      break;
+    }
+  }
+}
+
 }  // namespace
 
 OpsBenchPlan model_shapes() {
@@ -117,6 +162,7 @@ std::vector<OpRow> run_ops_bench(const OpsBenchPlan& plan) {
     for (const AttentionShape& s : plan.attention) bench_attention(s, threads, plan.timing, rows);
   }
   set_num_threads(restore);
+  if (plan.torch) add_torch_rows(plan, rows);
   return rows;
 }
 

@@ -21,6 +21,7 @@ struct OpsBenchPlan {
   std::vector<AttentionShape> attention;
   std::vector<int> threads{1, 2};
   TimingOptions timing;
+  bool torch = false;  // also PyTorch at the same shapes (tests/reference/bench_ops_ref.py)
 };
 
 // The small model's shapes: token-wise linears of the decoder (2240 = 8 x 20 anchors x 14 tokens),
@@ -38,9 +39,11 @@ struct OpRow {
   double ms;           // median per call
   double gflops;       // flops / time
   double gemm_gflops;  // the yardstick: plain GEMMs of the same size (the build's backend; attention: Eigen)
+  std::string impl = "tddm";  // or "torch VERSION"
 };
 
-// Rows in the order threads x (linear shapes, attention shapes) x (fwd, bwd); restores the thread count.
+// Rows in the order threads x (linear shapes, attention shapes) x (fwd, bwd), then PyTorch's in the
+// same order when asked for; restores the thread count.
 std::vector<OpRow> run_ops_bench(const OpsBenchPlan& plan);
 
 }  // namespace tddm::bench

@@ -24,15 +24,15 @@ namespace {
 void print_ops(const std::vector<bench::OpRow>& rows, bool json) {
   for (const auto& r : rows)
     if (json)
-      std::printf("{\"op\": \"%s\", \"shape\": \"%s\", \"pass\": \"%s\", \"threads\": %d, \"ms\": %.4f, \"gflops\": %.2f, "
-                  "\"gemm_gflops\": %.2f, \"ratio\": %.3f, \"peak_fraction\": %.3f}\n",
-                  r.op.c_str(), r.shape.c_str(), r.pass.c_str(), r.threads, r.ms, r.gflops, r.gemm_gflops,
+      std::printf("{\"impl\": \"%s\", \"op\": \"%s\", \"shape\": \"%s\", \"pass\": \"%s\", \"threads\": %d, \"ms\": %.4f, "
+                  "\"gflops\": %.2f, \"gemm_gflops\": %.2f, \"ratio\": %.3f, \"peak_fraction\": %.3f}\n",
+                  r.impl.c_str(), r.op.c_str(), r.shape.c_str(), r.pass.c_str(), r.threads, r.ms, r.gflops, r.gemm_gflops,
                   r.gflops / r.gemm_gflops, r.gflops / bench::peak_for_threads(r.threads));
   if (json) return;
-  std::printf("%s, GEMM backend %s\n%-10s %-20s %-4s %7s %10s %8s %11s %7s %6s\n", bench::cpu_model().c_str(),
-              ag::gemm_backend(), "op", "shape", "pass", "threads", "ms", "GFLOP/s", "GEMM GF/s", "ratio", "peak");
+  std::printf("%s, GEMM backend %s\n%-14s %-10s %-20s %-4s %7s %10s %8s %11s %7s %6s\n", bench::cpu_model().c_str(),
+              ag::gemm_backend(), "impl", "op", "shape", "pass", "threads", "ms", "GFLOP/s", "GEMM GF/s", "ratio", "peak");
   for (const auto& r : rows)
-    std::printf("%-10s %-20s %-4s %7d %10.4f %8.1f %11.1f %7.2f %6.2f\n", r.op.c_str(), r.shape.c_str(), r.pass.c_str(),
+    std::printf("%-14.14s %-10s %-20s %-4s %7d %10.4f %8.1f %11.1f %7.2f %6.2f\n", r.impl.c_str(), r.op.c_str(), r.shape.c_str(), r.pass.c_str(),
                 r.threads, r.ms, r.gflops, r.gemm_gflops, r.gflops / r.gemm_gflops, r.gflops / bench::peak_for_threads(r.threads));
   std::printf("(linear MxKxN: x [M, K], W [N, K]; bwd counts both GEMMs, 2x the forward FLOPs; GEMM = the backend's\n"
               " plain A B^T of the forward's size; attention's yardstick is its own QK^T and PV GEMMs, plain Eigen;\n"
@@ -78,9 +78,15 @@ void add_peak(CLI::App& bench_cmd) {
 
 void add_ops(CLI::App& bench_cmd) {
   static bool json = false;
-  auto* cmd = bench_cmd.add_subcommand("ops", "GFLOP/s of linear and attention, forward and backward, vs plain Eigen GEMM");
+  static bool torch = false;
+  auto* cmd = bench_cmd.add_subcommand("ops", "GFLOP/s of linear and attention, forward and backward, vs their GEMMs and the FMA peak");
   cmd->add_flag("--json", json, "one JSON object per line");
-  cmd->callback([] { print_ops(bench::run_ops_bench(bench::model_shapes()), json); });
+  cmd->add_flag("--torch", torch, "also PyTorch at the same shapes (tests/reference/bench_ops_ref.py)");
+  cmd->callback([] {
+    bench::OpsBenchPlan plan = bench::model_shapes();
+    plan.torch = torch;
+    print_ops(bench::run_ops_bench(plan), json);
+  });
 }
 
 void print_model(const bench::ModelBenchOptions& o, const bench::ModelBench& m, bool json) {
