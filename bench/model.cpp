@@ -113,6 +113,7 @@ ModelBench run_model_bench(const ModelBenchOptions& o) {
   const auto [first, last] = step.rank_part(o.batch);
   const data::SceneBatch part = dist::world().size > 1 ? train::slice_batch(batch, first, last) : batch;
   const std::string impl = dist::world().size > 1 ? cat("tddm (ours), ", dist::world().size, " ranks") : "tddm (ours)";
+  for (int threads : o.threads) peak_for_threads(threads);  // the yardstick first, before any load
   auto measure = [&](const std::string& impl, int threads) {
     set_num_threads(threads);
     int64_t k = 0;

@@ -5,6 +5,7 @@
 #include "autograd/gemm.h"
 #include "autograd/kernels.h"
 #include "autograd/ops.h"
+#include "bench/peak.h"
 #include "bench/reference.h"
 #include "util/error.h"
 #include "util/rng.h"
@@ -154,6 +155,7 @@ double linear_flops(const LinearShape& s) { return 2.0 * double(s.M) * double(s.
 double attention_flops(const AttentionShape& s) { return 4.0 * double(s.B) * double(s.T) * double(s.T) * double(s.D); }
 
 std::vector<OpRow> run_ops_bench(const OpsBenchPlan& plan) {
+  for (int threads : plan.threads) peak_for_threads(threads);  // the yardstick first, on a quiet machine
   std::vector<OpRow> rows;
   const int restore = num_threads();
   for (int threads : plan.threads) {

@@ -143,7 +143,7 @@ double measured_peak_gflops(int threads, double seconds) {
   (void)sink;
   iters = std::max<int64_t>(1, int64_t(double(iters) * seconds / std::max(1e-6, t0.seconds())));
   double best = 0;
-  for (int rep = 0; rep < 3; ++rep) {  // the best of three: the peak is what the core can do
+  for (int rep = 0; rep < 5; ++rep) {  // the best of five: the peak is what the cores can do at best
     float sinks[64] = {};
     Timer t;
 #pragma omp parallel num_threads(threads)
@@ -161,7 +161,7 @@ double peak_for_threads(int threads) {
   static std::map<int, double> known;
   std::lock_guard<std::mutex> lock(m);
   auto it = known.find(threads);
-  if (it == known.end()) it = known.emplace(threads, measured_peak_gflops(threads, 0.1)).first;
+  if (it == known.end()) it = known.emplace(threads, measured_peak_gflops(threads, 0.2)).first;
   return it->second;
 }
 

@@ -23,8 +23,8 @@ PeakAssumption assumed_peak();
 // GFLOP/s of `threads` threads each running independent FMA chains for about `seconds`.
 double measured_peak_gflops(int threads, double seconds = 0.25);
 
-// Measured peak per thread count, measured once per count and remembered (bench ops and bench model
-// divide by it).
+// Measured peak per thread count (0.2 s, best of five), measured once per count and remembered:
+// bench ops and bench model divide by it and measure it before anything else.
 double peak_for_threads(int threads);
 
 struct GemmRow {
