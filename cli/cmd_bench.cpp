@@ -29,10 +29,10 @@ void print_ops(const std::vector<bench::OpRow>& rows, bool json) {
                   r.impl.c_str(), r.op.c_str(), r.shape.c_str(), r.pass.c_str(), r.threads, r.ms, r.gflops, r.gemm_gflops,
                   r.gflops / r.gemm_gflops, r.gflops / bench::peak_for_threads(r.threads));
   if (json) return;
-  std::printf("%s, GEMM backend %s\n%-14s %-10s %-20s %-4s %7s %10s %8s %11s %7s %6s\n", bench::cpu_model().c_str(),
+  std::printf("%s, GEMM backend %s\n%-24s %-10s %-20s %-4s %7s %10s %8s %11s %7s %6s\n", bench::cpu_model().c_str(),
               ag::gemm_backend(), "impl", "op", "shape", "pass", "threads", "ms", "GFLOP/s", "GEMM GF/s", "ratio", "peak");
   for (const auto& r : rows)
-    std::printf("%-14.14s %-10s %-20s %-4s %7d %10.4f %8.1f %11.1f %7.2f %6.2f\n", r.impl.c_str(), r.op.c_str(), r.shape.c_str(), r.pass.c_str(),
+    std::printf("%-24.24s %-10s %-20s %-4s %7d %10.4f %8.1f %11.1f %7.2f %6.2f\n", r.impl.c_str(), r.op.c_str(), r.shape.c_str(), r.pass.c_str(),
                 r.threads, r.ms, r.gflops, r.gemm_gflops, r.gflops / r.gemm_gflops, r.gflops / bench::peak_for_threads(r.threads));
   std::printf("(linear MxKxN: x [M, K], W [N, K]; bwd counts both GEMMs, 2x the forward FLOPs; GEMM = the backend's\n"
               " plain A B^T of the forward's size; attention's yardstick is its own QK^T and PV GEMMs, plain Eigen;\n"

@@ -5,13 +5,12 @@ Writes JSON (--out) with one row per (op, shape, pass, threads); `tddm bench ops
     .venv/bin/python tests/reference/bench_ops_ref.py --linear 2240,192,192 --attention 8,107,6,192
 """
 import argparse
-import json
 import sys
 
 import torch
 import torch.nn.functional as F
 
-from bench_ref import median_time
+from bench_ref import median_time, torch_blas, write_result
 
 
 def linear_case(M, K, N):
@@ -71,12 +70,7 @@ def main():
                 ms = median_time(fn, 7, 0.025) * 1e3
                 rows.append({"op": op, "shape": shape, "pass": name, "threads": threads, "ms": ms})
                 print("torch %s %s %s %d thread(s): %.4f ms" % (op, shape, name, threads, ms), file=sys.stderr)
-    result = {"torch": torch.__version__, "rows": rows}
-    if args.out:
-        with open(args.out, "w") as f:
-            json.dump(result, f, indent=1)
-    else:
-        print(json.dumps(result, indent=1))
+    write_result({"torch": torch_blas(), "rows": rows}, args.out)
 
 
 if __name__ == "__main__":

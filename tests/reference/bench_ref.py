@@ -106,12 +106,22 @@ def main():
         rows.append({"threads": threads, "step_ms": s * 1e3, "samples_per_s": B / s, "latency_ms": lat * 1e3})
         print("torch %d thread(s): step %.1f ms (%.1f samples/s), batch-1 forward %.2f ms" %
               (threads, s * 1e3, B / s, lat * 1e3), file=sys.stderr)
+    result = {"torch": torch_blas(), "config": args.config, "batch": B, "rows": rows,
+              "torch_config": torch.__config__.show()}
+    write_result(result, args.out)
+
+
+def torch_blas():
+    """The torch version and the BLAS it was built with: "2.16.0/MKL"."""
     config_text = torch.__config__.show()
     blas = "MKL" if "Math Kernel Library" in config_text else ("OpenBLAS" if "OpenBLAS" in config_text else "unknown")
-    result = {"torch": "%s/%s" % (torch.__version__, blas), "config": args.config, "batch": B, "rows": rows,
-              "torch_config": config_text}
-    if args.out:
-        with open(args.out, "w") as f:
+    return "%s/%s" % (torch.__version__, blas)
+
+
+def write_result(result, out):
+    """The JSON the C++ side reads: to the --out file, else to stdout."""
+    if out:
+        with open(out, "w") as f:
             json.dump(result, f, indent=1)
     else:
         print(json.dumps(result, indent=1))
