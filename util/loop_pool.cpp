@@ -131,7 +131,9 @@ bool LoopPool::run(int64_t n, int64_t blocks, int threads, Fn fn, void* ctx) {
   Job job;
   job.fn = fn, job.ctx = ctx, job.n = n, job.blocks = blocks, job.max_workers = threads - 1;
   s.current.store(&job);
-  s.generation.fetch_add(1, std::memory_order_release);
+  // seq_cst, with the worker's sleepers increment before its wait: either it sees the new generation
+  // or we see it asleep and wake it.
+  s.generation.fetch_add(1);
   if (s.sleepers.load() > 0) s.generation.notify_all();
   t_in_loop = true;
   const auto own_start = Clock::now();
