@@ -107,13 +107,15 @@ void tiled_gemm(bool blas, bool trans_a, bool trans_b, int64_t m, int64_t n, int
 
 }  // namespace
 
+#ifdef TDDM_WITH_OPENBLAS
+constexpr bool kBuiltWithBlas = true;
+#else
+constexpr bool kBuiltWithBlas = false;
+#endif
+
 template <class T>
 void gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C) {
-#ifdef TDDM_WITH_OPENBLAS
-  tiled_gemm(true, trans_a, trans_b, m, n, k, A, B, beta, C);
-#else
-  tiled_gemm(false, trans_a, trans_b, m, n, k, A, B, beta, C);
-#endif
+  tiled_gemm(kBuiltWithBlas, trans_a, trans_b, m, n, k, A, B, beta, C);
 }
 
 template <class T>

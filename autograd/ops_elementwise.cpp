@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "autograd/broadcast.h"
+#include "autograd/gelu.h"
 #include "autograd/kernels.h"
 #include "autograd/ops.h"
 
@@ -122,31 +123,18 @@ struct AddScalarOp {
   template <class A> static auto f(const A& x, double s) { return x + typename A::Scalar(s); }
   template <class A, class O> static void acc(O& gx, const A& g, const A&, const A&, double) { gx += g; }
 };
-// GELU, tanh form: 0.5 x (1 + tanh(u)), u = sqrt(2/pi) (x + 0.044715 x^3).
+// GELU, tanh form and exact form (autograd/gelu.h).
 struct GeluTanhOp {
-  template <class A> static auto u(const A& x) {
-    using T = typename A::Scalar;
-    return T(0.7978845608028654) * (x + T(0.044715) * x * x * x);
-  }
-  template <class A> static auto f(const A& x, double) {
-    using T = typename A::Scalar;
-    return T(0.5) * x * (T(1) + u(x).tanh());
-  }
+  template <class A> static auto f(const A& x, double) { return gelu_form::tanh_value(x, gelu_form::tanh_arg(x).tanh()); }
   template <class A, class O> static void acc(O& gx, const A& g, const A& x, const A&, double) {
-    using T = typename A::Scalar;
-    const Eigen::Array<T, Eigen::Dynamic, 1> th = u(x).tanh();
-    gx += g * (T(0.5) * (T(1) + th) + T(0.5) * x * (T(1) - th * th) * T(0.7978845608028654) * (T(1) + T(3 * 0.044715) * x * x));
+    const Eigen::Array<typename A::Scalar, Eigen::Dynamic, 1> th = gelu_form::tanh_arg(x).tanh();
+    gx += g * gelu_form::tanh_slope(x, th);
   }
 };
-// GELU, exact: x Phi(x); derivative Phi(x) + x phi(x).
 struct GeluErfOp {
-  template <class A> static auto f(const A& x, double) {
-    using T = typename A::Scalar;
-    return T(0.5) * x * (T(1) + (x * T(0.7071067811865476)).erf());
-  }
+  template <class A> static auto f(const A& x, double) { return gelu_form::erf_value(x, gelu_form::erf_arg(x).erf()); }
   template <class A, class O> static void acc(O& gx, const A& g, const A& x, const A&, double) {
-    using T = typename A::Scalar;
-    gx += g * (T(0.5) * (T(1) + (x * T(0.7071067811865476)).erf()) + x * T(0.3989422804014327) * (T(-0.5) * x * x).exp());
+    gx += g * gelu_form::erf_slope(x, gelu_form::erf_arg(x).erf());
   }
 };
 struct SiluOp {

@@ -1,9 +1,8 @@
 // Losses (L1, MSE, BCE with logits), the sinusoidal timestep embedding, dropout and GELU + dropout.
-#include <unsupported/Eigen/SpecialFunctions>
-
 #include <cmath>
 
 #include "autograd/broadcast.h"
+#include "autograd/gelu.h"
 #include "autograd/kernels.h"
 #include "autograd/ops.h"
 
@@ -156,10 +155,8 @@ void for_chunks(int64_t n, F&& body) {
 // ----------------------------------------------------------------------------------------------
 // gelu_dropout: y = gelu(x) * m / (1 - p), the MLP's activation and the dropout after it in one pass
 //   d = gelu'(x) * m / (1 - p) is saved in the forward, so the backward is dx += dy * d: no erf, exp
-//   or mask hash again, and no gelu output and gradient between two ops.
-//   erf:  gelu = x Phi(x),                 gelu' = Phi(x) + x phi(x)
-//   tanh: gelu = 0.5 x (1 + tanh(u)),      gelu' = 0.5 (1 + th) + 0.5 x (1 - th^2) sqrt(2/pi) (1 + 3 0.044715 x^2)
-// The mask is dropout()'s: the same seed drops the same elements.
+//   or mask hash again, and no gelu output and gradient between two ops. GELU's formulas are gelu()'s
+//   (autograd/gelu.h) and the mask is dropout()'s, so the forward gives dropout(gelu(x))'s bits.
 // saved[0] = d; iarg[0] = seed, iarg[1] = threshold, iarg[2] = 1 for tanh; farg[0] = 1 / (1 - p)
 
 namespace {
@@ -175,13 +172,13 @@ void gelu_dropout_chunk(const T* x, T* y, T* d, int64_t begin, int64_t end, bool
     const Eigen::Map<const A> xa(x + b, len), m(mask, len);
     Eigen::Map<A> ya(y + b, len), da(d + b, len);
     if (tanh_form) {
-      const A th = (T(0.7978845608028654) * (xa + T(0.044715) * xa * xa * xa)).tanh();
-      ya = T(0.5) * xa * (T(1) + th) * m;
-      da = (T(0.5) * (T(1) + th) + T(0.5) * xa * (T(1) - th * th) * T(0.7978845608028654) * (T(1) + T(3 * 0.044715) * xa * xa)) * m;
+      const A th = gelu_form::tanh_arg(xa).tanh();
+      ya = gelu_form::tanh_value(xa, th) * m;
+      da = gelu_form::tanh_slope(xa, th) * m;
     } else {
-      const A cdf = T(0.5) * (T(1) + (xa * T(0.7071067811865476)).erf());
-      ya = xa * cdf * m;
-      da = (cdf + xa * T(0.3989422804014327) * (T(-0.5) * xa * xa).exp()) * m;
+      const A e = gelu_form::erf_arg(xa).erf();
+      ya = gelu_form::erf_value(xa, e) * m;
+      da = gelu_form::erf_slope(xa, e) * m;
     }
   }
 }

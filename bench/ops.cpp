@@ -123,8 +123,9 @@ void add_torch_rows(const OpsBenchPlan& plan, std::vector<OpRow>& rows) {
   const size_t ours = rows.size();
   for (const auto& r : j["rows"]) {
     const std::vector<int64_t> d = dims_of(r["shape"].get<std::string>());
-    TDDM_CHECK(d.size() == 3 || d.size() == 4, "bench ops: the reference's shape '", r["shape"].get<std::string>(), "' is not M,K,N or B,T,H,D");
     const std::string op = r["op"].get<std::string>();
+    TDDM_CHECK(d.size() == (op == "linear" ? 3u : 4u), "bench ops: the reference's ", op, " shape '",
+               r["shape"].get<std::string>(), "' is not ", op == "linear" ? "M,K,N" : "B,T,H,D");
     const std::string shape = op == "linear" ? linear_shape_name({d[0], d[1], d[2]}) : attention_shape_name({d[0], d[1], d[2], d[3]});
     for (size_t i = 0; i < ours; ++i) {
       const OpRow& mine = rows[i];
