@@ -9,7 +9,6 @@ add_library(tddm_data STATIC
   grid_scenario.cpp
   scene.cpp
   features.cpp
-  chunk_codec.cpp
   scene_dataset.cpp
   scene_dataset_write.cpp
   scenes_from_scenarios.cpp
@@ -23,5 +22,3 @@ add_library(tddm_data STATIC
 # k-means (anchors.cpp) runs its distance matmul on the engine: a private edge, so sim and world,
 # which link data, do not get the engine.
 target_link_libraries(tddm_data PUBLIC tddm_util PRIVATE tddm_autograd)
-find_package(ZLIB REQUIRED)
-target_link_libraries(tddm_data PRIVATE ZLIB::ZLIB)

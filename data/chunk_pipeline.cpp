@@ -2,7 +2,7 @@
 
 #include "util/h5.h"
 
-#include "data/chunk_codec.h"
+#include "util/chunk_codec.h"
 #include "util/error.h"
 #include "util/threads.h"
 

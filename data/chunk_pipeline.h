@@ -1,5 +1,5 @@
 // Parallel chunk compression for the writers. HDF5 compresses chunks under its global lock, one at a
-// time; a pipeline instead shuffles and deflates full chunks on its own threads (data/chunk_codec.h)
+// time; a pipeline instead shuffles and deflates full chunks on its own threads (util/chunk_codec.h)
 // and stores the encoded bytes with H5Dwrite_chunk, in submission order, so the file is byte-for-byte
 // the same whatever the thread count. Readers see ordinary shuffle + deflate datasets.
 #pragma once

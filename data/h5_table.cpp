@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstring>
 
+#include "util/h5_chunks.h"
 #include "data/chunk_pipeline.h"
 #include "util/error.h"
 
@@ -19,6 +20,7 @@ std::string shape_text(const h5::Dims& d) {
   for (size_t i = 0; i < d.size(); ++i) s += (i ? ", " : "") + std::to_string(d[i]);
   return s + "]";
 }
+
 }  // namespace
 
 AppendTable::AppendTable(const h5::Location& parent, const std::string& name, hid_t type, size_t elem_size,
@@ -109,10 +111,12 @@ Table::Table(const h5::Location& loc, const std::string& name, hid_t type, const
     fail(where_, ": shape ", shape_text(dims_), ", expected ", want, "]");
   }
   row_size_ = product(row_shape);
+  layout_ = h5::chunk_layout(ds_.id(), type_, dims_);
 }
 
-void Table::read_raw(hsize_t row0, hsize_t n, void* out) const {
-  if (row0 + n > rows()) fail(where_, ": rows [", row0, ", ", row0 + n, ") out of range (", rows(), " rows)");
+void Table::read_hdf5(hsize_t row0, hsize_t n, void* out) const {
+  if (row0 > rows() || n > rows() - row0)
+    fail(where_, ": rows [", row0, ", ", row0 + n, ") out of range (", rows(), " rows)");
   if (n == 0) return;
   h5::Dims start(dims_.size(), 0), count = dims_;
   start[0] = row0, count[0] = n;
@@ -121,6 +125,28 @@ void Table::read_raw(hsize_t row0, hsize_t n, void* out) const {
   h5::Handle mspace(H5Screate_simple(int(count.size()), count.data(), nullptr), h5::Handle::Kind::Dataspace);
   if (H5Dread(ds_.id(), type_, mspace.id(), fspace.id(), H5P_DEFAULT, out) < 0)
     fail(where_, ": read of rows [", row0, ", ", row0 + n, ") failed (corrupt or truncated data)");
+}
+
+void Table::read_raw(hsize_t row0, hsize_t n, void* out) const {
+  if (!layout_.decodable) return read_hdf5(row0, n, out);
+  if (row0 > rows() || n > rows() - row0)
+    fail(where_, ": rows [", row0, ", ", row0 + n, ") out of range (", rows(), " rows)");
+  const hsize_t cr = layout_.chunk_rows;
+  auto* dst = static_cast<uint8_t*>(out);
+  for (hsize_t r = row0; r < row0 + n;) {
+    const hsize_t c = r / cr, end = std::min(row0 + n, (c + 1) * cr);
+    if (c != cached_chunk_) {
+      cached_chunk_ = ~hsize_t(0);  // stays unset if decoding throws
+      decode_chunk(c, cached_, scratch_);
+      cached_chunk_ = c;
+    }
+    std::memcpy(dst, cached_.data() + (r - c * cr) * layout_.row_bytes, (end - r) * layout_.row_bytes);
+    dst += (end - r) * layout_.row_bytes, r = end;
+  }
+}
+
+void Table::decode_chunk(hsize_t c, std::vector<uint8_t>& out, std::vector<uint8_t>& scratch, int64_t* hdf5_ns) const {
+  h5::decode_chunk(ds_.id(), layout_, dims_, c, out, scratch, where_, hdf5_ns);
 }
 
 }  // namespace tddm::data::h5t

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "util/h5.h"
+#include "util/h5_chunks.h"
 
 namespace tddm::data {
 class ChunkPipeline;
@@ -85,7 +86,8 @@ class AppendTable {
   size_t buffered_ = 0;
 };
 
-// An open dataset for repeated reads of row ranges. Not synchronized: callers serialize.
+// An open dataset for repeated reads of row ranges. Not synchronized: callers serialize, except
+// for decode_chunk and read_hdf5, which keep no state of their own (HDF5 serializes itself).
 class Table {
  public:
   Table() = default;
@@ -101,8 +103,16 @@ class Table {
   size_t elem_size() const { return H5Tget_size(type_); }
   const std::string& where() const { return where_; }
   hid_t id() const { return ds_.id(); }
-  // Reads rows [row0, row0 + n) into out (n * row_size elements).
+  const h5::ChunkLayout& layout() const { return layout_; }
+  // Reads rows [row0, row0 + n) into out (n * row_size elements). Decodable tables are read chunk
+  // by chunk with decode_chunk (the last chunk kept for the next read): libhdf5 1.10's filter
+  // pipeline overflows its buffers on some damaged chunks, and our decoder checks every size.
   void read_raw(hsize_t row0, hsize_t n, void* out) const;
+  // The same rows through H5Dread, HDF5's own filters and type conversion, for any layout.
+  void read_hdf5(hsize_t row0, hsize_t n, void* out) const;
+  // Chunk c of a decodable table, decoded (util/h5_chunks.h): chunk_rows * row bytes in `out`.
+  void decode_chunk(hsize_t c, std::vector<uint8_t>& out, std::vector<uint8_t>& scratch,
+                    int64_t* hdf5_ns = nullptr) const;
   template <class T>
   std::vector<T> read(hsize_t row0, hsize_t n) const {
     std::vector<T> out(n * row_size_);
@@ -117,6 +127,10 @@ class Table {
   std::string where_;
   h5::Dims dims_;
   size_t row_size_ = 1;
+  h5::ChunkLayout layout_;
+  // The chunk read_raw decoded last, and its index (rows() = none yet).
+  mutable std::vector<uint8_t> cached_, scratch_;
+  mutable hsize_t cached_chunk_ = ~hsize_t(0);
 };
 
 }  // namespace tddm::data::h5t

@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstring>
 
-#include "data/chunk_codec.h"
 #include "data/h5_table.h"
 #include "util/error.h"
 #include "util/h5.h"
@@ -24,15 +23,12 @@ int64_t now_ns() {
 
 h5::Dims row_shape(const SceneKey& k) { return h5::Dims(k.shape.begin(), k.shape.end()); }
 
-enum class Filter { Shuffle, Deflate };
-
 }  // namespace
 
 // One open dataset per key, with what the raw decoder needs to know about its storage.
 struct SceneDataset::Keys {
   h5::File file;
   std::vector<h5t::Table> tables;
-  std::vector<std::vector<Filter>> filters;  // in the order HDF5 applied them when writing
   std::vector<size_t> elem_size, row_elems;
 };
 
@@ -50,40 +46,6 @@ size_t SceneChunk::bytes() const {
   return n;
 }
 
-namespace {
-
-// The chunk rows and filter pipeline of a dataset; throws unless chunked by samples.
-struct Storage {
-  hsize_t chunk_rows = 0;
-  std::vector<Filter> filters;
-  bool raw_ok = true;
-};
-
-Storage storage_of(const h5t::Table& t) {
-  Storage st;
-  h5::Handle dcpl(H5Dget_create_plist(t.id()), h5::Handle::Kind::Plist);
-  if (H5Pget_layout(dcpl.id()) != H5D_CHUNKED) fail(t.where(), ": not chunked (samples must be stored in chunks)");
-  h5::Dims chunk(t.dims().size());
-  H5Pget_chunk(dcpl.id(), int(chunk.size()), chunk.data());
-  for (size_t d = 1; d < chunk.size(); ++d)
-    if (chunk[d] != t.dims()[d]) fail(t.where(), ": chunks must span whole samples");
-  st.chunk_rows = chunk[0];
-  const int n = H5Pget_nfilters(dcpl.id());
-  for (int i = 0; i < n; ++i) {
-    unsigned flags = 0, config = 0;
-    size_t nelem = 8;
-    unsigned values[8];
-    char name[64];
-    const H5Z_filter_t f = H5Pget_filter2(dcpl.id(), unsigned(i), &flags, &nelem, values, sizeof(name), name, &config);
-    if (f == H5Z_FILTER_SHUFFLE) st.filters.push_back(Filter::Shuffle);
-    else if (f == H5Z_FILTER_DEFLATE) st.filters.push_back(Filter::Deflate);
-    else st.raw_ok = false;  // some other filter: let HDF5 decode it
-  }
-  return st;
-}
-
-}  // namespace
-
 SceneDataset::SceneDataset(const std::string& path) : path_(path) {
   h5::File file = h5::File::open_read(path);
   const h5::Location root = file.root();
@@ -100,21 +62,20 @@ SceneDataset::SceneDataset(const std::string& path) : path_(path) {
   scenario_type_ = h5::read_strings(root, "scenario_type");
   TDDM_CHECK(scenario_id_.size() == n, path, ": 'scenario_id' has ", scenario_id_.size(), " rows, expected ", n);
   TDDM_CHECK(scenario_type_.size() == n, path, ": 'scenario_type' has ", scenario_type_.size(), " rows, expected ", n);
-  auto keys = std::make_unique<Keys>(Keys{std::move(file), {}, {}, {}, {}});
+  auto keys = std::make_unique<Keys>(Keys{std::move(file), {}, {}, {}});
   raw_ok_ = true;
   for (const SceneKey& k : scene_keys()) {
     h5t::Table t = k.is_bool ? h5t::Table::open<uint8_t>(root, k.name, row_shape(k))
                              : h5t::Table::open<float>(root, k.name, row_shape(k));
     TDDM_CHECK(t.rows() == n, t.where(), ": ", t.rows(), " samples, but 'frame_index' has ", n);
     if (n > 0) {
-      const Storage st = storage_of(t);
-      TDDM_CHECK(chunk_ == 0 || int64_t(st.chunk_rows) == chunk_, t.where(), ": chunks of ", st.chunk_rows,
+      const h5::ChunkLayout& l = t.layout();
+      if (l.chunk_rows == 0) fail(t.where(), ": not chunked (samples must be stored in chunks)");
+      if (!l.whole_rows) fail(t.where(), ": chunks must span whole samples");
+      TDDM_CHECK(chunk_ == 0 || int64_t(l.chunk_rows) == chunk_, t.where(), ": chunks of ", l.chunk_rows,
                  " samples, other keys use ", chunk_);
-      chunk_ = int64_t(st.chunk_rows);
-      raw_ok_ = raw_ok_ && st.raw_ok;
-      keys->filters.push_back(st.filters);
-    } else {
-      keys->filters.emplace_back();
+      chunk_ = int64_t(l.chunk_rows);
+      raw_ok_ = raw_ok_ && l.decodable;
     }
     keys->elem_size.push_back(k.is_bool ? 1 : 4);
     keys->row_elems.push_back(elements(k));
@@ -127,41 +88,15 @@ SceneDataset::SceneDataset(const std::string& path) : path_(path) {
 SceneDataset::~SceneDataset() = default;
 
 void SceneDataset::decode_raw(size_t k, int64_t c, int64_t rows, uint8_t* out) const {
-  const h5t::Table& t = keys_->tables[k];
-  const size_t chunk_bytes = size_t(chunk_) * keys_->row_elems[k] * keys_->elem_size[k];
-  h5::Dims offset(t.dims().size(), 0);
-  offset[0] = hsize_t(c * chunk_);
-  const std::string where = cat(path_, ": key '", scene_keys()[k].name, "': chunk of samples [", c * chunk_, ", ",
-                                c * chunk_ + rows, ")");
-  hsize_t stored = 0;
-  const int64_t t0 = now_ns();
-  if (H5Dget_chunk_storage_size(t.id(), offset.data(), &stored) < 0) fail(where, ": cannot locate the chunk");
-  if (stored == 0) {  // never written: HDF5's fill value, zero
-    std::memset(out, 0, size_t(rows) * keys_->row_elems[k] * keys_->elem_size[k]);
-    return;
-  }
   // Per-thread scratch buffers: decoding a chunk then touches no fresh pages.
   thread_local std::vector<uint8_t> a, b;
-  a.resize(stored);
-  uint32_t mask = 0;
-  const herr_t read = H5Dread_chunk(t.id(), H5P_DEFAULT, offset.data(), &mask, a.data());
-  hdf5_ns_ += now_ns() - t0;
-  if (read < 0) fail(where, ": cannot read (truncated file?)");
-  // Undo the filters in reverse order, skipping those HDF5 marked as not applied to this chunk.
-  const auto& filters = keys_->filters[k];
-  for (int i = int(filters.size()) - 1; i >= 0; --i) {
-    if (mask & (1u << i)) continue;
-    b.resize(chunk_bytes);
-    if (filters[i] == Filter::Deflate) {
-      const std::string err = codec::inflate_exact(a.data(), a.size(), b.data(), chunk_bytes);
-      if (!err.empty()) fail(where, ": ", err);
-    } else {
-      if (a.size() != chunk_bytes) fail(where, ": stored ", a.size(), " bytes, expected ", chunk_bytes);
-      codec::unshuffle(a.data(), b.data(), chunk_bytes, keys_->elem_size[k]);
-    }
-    a.swap(b);
-  }
-  if (a.size() != chunk_bytes) fail(where, ": decoded ", a.size(), " bytes, expected ", chunk_bytes);
+  int64_t hdf5_ns = 0;
+  struct AddTime {  // counted even when the chunk turns out bad
+    std::atomic<int64_t>& total;
+    int64_t& ns;
+    ~AddTime() { total += ns; }
+  } add_time{hdf5_ns_, hdf5_ns};
+  keys_->tables[k].decode_chunk(hsize_t(c), a, b, &hdf5_ns);
   std::memcpy(out, a.data(), size_t(rows) * keys_->row_elems[k] * keys_->elem_size[k]);
 }
 
@@ -210,7 +145,7 @@ std::shared_ptr<const SceneChunk> SceneDataset::read_chunk(int64_t c, ChunkReadM
     if (mode == ChunkReadMode::Raw && raw_ok_) decode_raw(k, c, chunk->count, buf.data());
     else {
       const int64_t h0 = now_ns();
-      keys_->tables[k].read_raw(hsize_t(chunk->first), hsize_t(chunk->count), buf.data());
+      keys_->tables[k].read_hdf5(hsize_t(chunk->first), hsize_t(chunk->count), buf.data());
       hdf5_ns_ += now_ns() - h0;
     }
     // Every value is checked once, here, so that batches never carry NaN, Inf or a bad flag.

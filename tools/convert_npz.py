@@ -162,7 +162,7 @@ def convert(inp, out, scenario_type, chunk):
             return x
     tmp = f"{out}.tmp.{os.getpid()}"
     try:
-        with h5py.File(tmp, "w") as f:
+        with h5py.File(tmp, "w", libver=("v108", "v108")) as f:  # checksummed headers, as util/h5.cpp writes
             w = Writer(f, chunk)
             for path in tqdm(files, desc="npz", unit="sample", file=sys.stderr, disable=None):
                 w.add(*read_sample(path))

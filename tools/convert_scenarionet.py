@@ -513,7 +513,7 @@ def create(group, name, data, chunk_rows, compressed=True):
 def write_scenarios(path, scenarios):
     tmp = f"{path}.tmp.{os.getpid()}"
     try:
-        with h5py.File(tmp, "w") as f:
+        with h5py.File(tmp, "w", libver=("v108", "v108")) as f:  # checksummed headers, as util/h5.cpp writes
             rows = [scenario_rows(s) for s in scenarios]
             index = f.create_group("index")
             for name, cols, chunk in POOLS:

@@ -25,8 +25,8 @@ if [ "$1" = --smoke ]; then
   # Leak checks off in the smoke runs only: libhdf5 1.10.8 leaks on its own error paths for damaged
   # files (H5Dopen2 -> H5O_msg_read, docs/reliability.md), which a 10-second run can reach; and a
   # failed allocation returns NULL as glibc's does (HDF5 asks for terabytes on some damaged headers).
-  # The HDF5 harnesses' findings are reported but do not fail the smoke while HDF5's own overflows on
-  # damaged files are open (docs/reliability.md, tests/fuzz/open): a 10-second run can reach them.
+  # The HDF5 harnesses' findings are reported but do not fail the smoke: libhdf5 parses more of a
+  # damaged file than our guards check (docs/reliability.md), and a 10-second run can reach it.
   HDF5_HARNESSES=" scenes scenarios anchors checkpoint "
   for name in "${CPP[@]}"; do
     if ASAN_OPTIONS=detect_leaks=0:allocator_may_return_null=1 "$0" "$name" "$2" -seed=1 -detect_leaks=0; then continue; fi

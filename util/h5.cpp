@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <cstring>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <type_traits>
 
 #include "util/error.h"
+#include "util/h5_chunks.h"
+#include "util/h5_headers.h"
 #include "util/memory.h"
 
 namespace tddm::h5 {
@@ -77,6 +80,24 @@ hid_t open_registered_image(const std::string& path) {
 
 }  // namespace
 
+bool read_file_bytes(const std::string& path, uint64_t offset, void* dst, size_t n) {
+  {
+    FileImages& images = file_images();
+    std::lock_guard<std::mutex> lock(images.mutex);
+    const auto it = images.by_path.find(path);
+    if (it != images.by_path.end()) {
+      const std::vector<uint8_t>& bytes = it->second;
+      if (offset > bytes.size() || n > bytes.size() - offset) return false;
+      std::memcpy(dst, bytes.data() + offset, n);
+      return true;
+    }
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in || !in.seekg(std::streamoff(offset))) return false;
+  in.read(static_cast<char*>(dst), std::streamsize(n));
+  return size_t(in.gcount()) == n;
+}
+
 void register_file_image(const std::string& path, std::vector<uint8_t> bytes) {
   FileImages& images = file_images();
   std::lock_guard<std::mutex> lock(images.mutex);
@@ -105,7 +126,12 @@ File File::open_read(const std::string& path) {
 
 File File::create(const std::string& path) {
   silence_errors();
-  hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  // HDF5 1.8's file format: its superblock and object headers carry checksums, which the reader
+  // verifies before it parses a header, so a damaged attribute or dataset header is refused
+  // instead of reaching libhdf5 1.10's parsers (docs/reliability.md). Readable by HDF5 >= 1.8.
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), Handle::Kind::Plist);
+  if (H5Pset_libver_bounds(fapl.id(), H5F_LIBVER_V18, H5F_LIBVER_V18) < 0) fail(path, ": cannot set the file format");
+  hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.id());
   if (id < 0) fail(path, ": cannot create HDF5 file");
   return File(Handle(id, Handle::Kind::File), path);
 }
@@ -262,7 +288,8 @@ std::vector<T> read(const Location& loc, const std::string& name, Dims* dims_out
   check_class<T>(loc, name, ds.id());
   Dims dims = dataset_dims(loc, name, ds.id());
   std::vector<T> out(checked_count(loc, name, dims, sizeof(T)));
-  if (!out.empty() && H5Dread(ds.id(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
+  if (!out.empty() && !dims.empty()) read_rows_guarded(ds.id(), native_type<T>(), dims, 0, dims[0], out.data(), loc.where(name));
+  else if (!out.empty() && H5Dread(ds.id(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
     fail(loc.where(name), ": read failed (corrupt or truncated data)");
   if (dims_out) *dims_out = dims;
   return out;
@@ -293,7 +320,8 @@ std::vector<std::string> read_strings(const Location& loc, const std::string& na
     if (!ok) fail(loc.where(name), ": read failed (corrupt or truncated data)");
   } else {
     std::vector<char> buf(n * width);
-    if (H5Dread(ds.id(), ftype.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
+    if (!dims.empty()) read_rows_guarded(ds.id(), ftype.id(), dims, 0, dims[0], buf.data(), loc.where(name));
+    else if (H5Dread(ds.id(), ftype.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
       fail(loc.where(name), ": read failed");
     for (size_t i = 0; i < n; ++i) out[i] = std::string(buf.data() + i * width, strnlen(buf.data() + i * width, width));
   }
@@ -305,16 +333,8 @@ void read_rows(const Location& loc, const std::string& name, hsize_t row0, hsize
   Handle ds = open_dataset(loc, name);
   check_class<T>(loc, name, ds.id());
   Dims dims = dataset_dims(loc, name, ds.id());
-  if (dims.empty() || row0 + nrows > dims[0])
-    fail(loc.where(name), ": rows [", row0, ", ", row0 + nrows, ") out of range");
-  Dims start(dims.size(), 0), cnt = dims;
-  start[0] = row0;
-  cnt[0] = nrows;
-  Handle fspace(H5Dget_space(ds.id()), Handle::Kind::Dataspace);
-  H5Sselect_hyperslab(fspace.id(), H5S_SELECT_SET, start.data(), nullptr, cnt.data(), nullptr);
-  Handle mspace(H5Screate_simple(int(cnt.size()), cnt.data(), nullptr), Handle::Kind::Dataspace);
-  if (H5Dread(ds.id(), native_type<T>(), mspace.id(), fspace.id(), H5P_DEFAULT, out) < 0)
-    fail(loc.where(name), ": read of rows [", row0, ", ", row0 + nrows, ") failed (corrupt or truncated chunk)");
+  if (dims.empty()) fail(loc.where(name), ": a scalar has no rows");
+  read_rows_guarded(ds.id(), native_type<T>(), dims, row0, nrows, out, loc.where(name));
 }
 
 namespace {
@@ -325,7 +345,7 @@ Handle open_or_replace_attr(const Location& loc, const std::string& key, hid_t t
   return Handle(id, Handle::Kind::Attribute);
 }
 Handle open_attr(const Location& loc, const std::string& key) {
-  if (H5Aexists(loc.id(), key.c_str()) <= 0) fail(loc.where("@" + key), ": attribute missing");
+  if (!has_attr(loc, key)) fail(loc.where("@" + key), ": attribute missing");
   return Handle(H5Aopen(loc.id(), key.c_str(), H5P_DEFAULT), Handle::Kind::Attribute);
 }
 }  // namespace
@@ -351,7 +371,12 @@ void set_attr(const Location& loc, const std::string& key, double value) {
   H5Awrite(attr.id(), H5T_NATIVE_DOUBLE, &value);
 }
 
-bool has_attr(const Location& loc, const std::string& key) { return H5Aexists(loc.id(), key.c_str()) > 0; }
+bool has_attr(const Location& loc, const std::string& key) {
+  check_attribute_messages(loc);
+  const htri_t r = H5Aexists(loc.id(), key.c_str());
+  if (r < 0) fail(loc.where("@" + key), ": cannot read the object header (damaged file?)");
+  return r > 0;
+}
 
 std::string attr_string(const Location& loc, const std::string& key) {
   Handle attr = open_attr(loc, key);

@@ -54,6 +54,8 @@ class Group;
 // and checkpoints opens through it). The fuzzers feed their inputs this way; nothing else registers.
 void register_file_image(const std::string& path, std::vector<uint8_t> bytes);
 void unregister_file_image(const std::string& path);
+// Bytes [offset, offset + n) of the file at path (its registered image, if any); false past its end.
+bool read_file_bytes(const std::string& path, uint64_t offset, void* dst, size_t n);
 
 class File {
  public:

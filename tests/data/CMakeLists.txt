@@ -5,7 +5,6 @@ tddm_add_test(test_scene_dataset SOURCES test_scene_dataset.cpp LIBS tddm_data)
 tddm_add_test(test_stats SOURCES test_stats.cpp LIBS tddm_data)
 tddm_add_test(test_augment SOURCES test_augment.cpp LIBS tddm_data)
 tddm_add_test(test_loader SOURCES test_loader.cpp LIBS tddm_data)
-tddm_add_test(test_chunk_codec SOURCES test_chunk_codec.cpp LIBS tddm_data)
 
 # The Python converters (numpy + h5py from the project venv; exit 77 = skipped).
 set(TDDM_REALDATA "${CMAKE_SOURCE_DIR}/../shared/realdata/scenarionet")

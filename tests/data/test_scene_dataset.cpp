@@ -176,7 +176,7 @@ TEST_F(SceneDatasetTest, CorruptChunkNamesKeyAndSamples) {
   SceneDataset d(path_);
   EXPECT_NO_THROW(d.read_chunk(0));
   std::string err = error_of([&] { d.read_chunk(1, ChunkReadMode::Raw); });
-  EXPECT_NE(err.find("key 'lanes': chunk of samples [16, 32)"), std::string::npos) << err;
+  EXPECT_NE(err.find("'lanes': chunk of rows [16, 32)"), std::string::npos) << err;
   err = error_of([&] { d.read_chunk(1, ChunkReadMode::Hdf5); });
   EXPECT_NE(err.find("'lanes'"), std::string::npos) << err;
   EXPECT_NE(err.find("[16, 32)"), std::string::npos) << err;

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace tddm::data::codec {
+namespace tddm::codec {
 
 // The byte shuffle: element i's byte j moves to position j * n + i (n = elements). unshuffle undoes it.
 void shuffle(const uint8_t* in, uint8_t* out, size_t bytes, size_t elem_size);
@@ -21,4 +21,4 @@ std::string inflate_exact(const uint8_t* src, size_t src_bytes, uint8_t* dst, si
 // zlib-format deflate (what HDF5's deflate filter stores).
 std::vector<uint8_t> deflate(const uint8_t* src, size_t bytes, int level);
 
-}  // namespace tddm::data::codec
+}  // namespace tddm::codec

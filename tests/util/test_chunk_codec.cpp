@@ -2,9 +2,9 @@
 
 #include <numeric>
 
-#include "data/chunk_codec.h"
+#include "util/chunk_codec.h"
 
-using namespace tddm::data;
+using namespace tddm;
 
 TEST(ChunkCodec, ShuffleIsHdf5sByteTranspose) {
   // Three 4-byte elements: byte j of element i goes to j * 3 + i.

@@ -1,4 +1,4 @@
-#include "data/chunk_codec.h"
+#include "util/chunk_codec.h"
 
 #include <zlib.h>
 
@@ -6,7 +6,7 @@
 
 #include "util/error.h"
 
-namespace tddm::data::codec {
+namespace tddm::codec {
 
 namespace {
 
@@ -78,4 +78,4 @@ std::vector<uint8_t> deflate(const uint8_t* src, size_t bytes, int level) {
   return out;
 }
 
-}  // namespace tddm::data::codec
+}  // namespace tddm::codec

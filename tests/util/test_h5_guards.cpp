@@ -1,0 +1,191 @@
+// Guards against libhdf5 1.10.8's parsers on damaged files: chunked datasets read through our own
+// chunk decoder (util/h5_chunks.h), the checksummed format File::create writes, and version-1
+// attribute messages checked before HDF5 parses them (util/h5_headers.h).
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include "tests/error_of.h"
+#include "util/h5.h"
+#include "util/h5_chunks.h"
+
+using namespace tddm;
+using tddm::test::error_of;
+
+namespace {
+
+std::string temp_path(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("tddm_test_" + std::to_string(::getpid()) + "_" + name)).string();
+}
+
+std::vector<float> ramp(size_t n) {
+  std::vector<float> v(n);
+  for (size_t i = 0; i < n; ++i) v[i] = float(i) * 0.25f - 7.0f;
+  return v;
+}
+
+// The file offset and size of the stored chunk holding row `row` of dataset `name`.
+std::pair<haddr_t, hsize_t> chunk_bytes_of(const std::string& path, const char* name, hsize_t row, int ndims) {
+  hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  hid_t ds = H5Dopen2(f, name, H5P_DEFAULT);
+  std::vector<hsize_t> offset(size_t(ndims), 0);
+  offset[0] = row;
+  unsigned mask = 0;
+  haddr_t addr = 0;
+  hsize_t size = 0;
+  EXPECT_GE(H5Dget_chunk_info_by_coord(ds, offset.data(), &mask, &addr, &size), 0);
+  H5Dclose(ds), H5Fclose(f);
+  return {addr, size};
+}
+
+void overwrite(const std::string& path, uint64_t at, const std::string& bytes) {
+  std::fstream io(path, std::ios::in | std::ios::out | std::ios::binary);
+  io.seekp(std::streamoff(at));
+  io.write(bytes.data(), std::streamsize(bytes.size()));
+}
+
+class H5Chunks : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    path_ = temp_path("h5chunks.h5");
+    h5::File f = h5::File::create(path_);
+    // 100 rows of [3, 2] floats in chunks of 7 rows: the last chunk is partial.
+    h5::write(f.root(), "deflated", values_, {100, 3, 2}, h5::WriteOptions{7, 1, true});
+    h5::write(f.root(), "unfiltered", values_, {100, 3, 2}, h5::WriteOptions{7, 0, false});
+    h5::write(f.root(), "contiguous", values_, {100, 3, 2});
+  }
+  void TearDown() override { std::filesystem::remove(path_); }
+  std::string path_;
+  std::vector<float> values_ = ramp(600);
+};
+
+TEST_F(H5Chunks, LayoutSaysWhatOurDecoderCanRead) {
+  h5::File f = h5::File::open_read(path_);
+  auto layout = [&](const char* name, hid_t type) {
+    h5::Handle ds(H5Dopen2(f.id(), name, H5P_DEFAULT), h5::Handle::Kind::Dataset);
+    return h5::chunk_layout(ds.id(), type, h5::shape(f.root(), name));
+  };
+  const h5::ChunkLayout d = layout("deflated", H5T_NATIVE_FLOAT);
+  EXPECT_TRUE(d.decodable);
+  EXPECT_EQ(d.chunk_rows, 7u);
+  EXPECT_EQ(d.row_bytes, 6 * sizeof(float));
+  ASSERT_EQ(d.filters.size(), 2u);
+  EXPECT_EQ(d.filters[0], h5::Filter::Shuffle);
+  EXPECT_EQ(d.filters[1], h5::Filter::Deflate);
+  EXPECT_TRUE(layout("unfiltered", H5T_NATIVE_FLOAT).decodable);
+  EXPECT_FALSE(layout("contiguous", H5T_NATIVE_FLOAT).decodable);
+  EXPECT_FALSE(layout("deflated", H5T_NATIVE_DOUBLE).decodable);  // a conversion: HDF5's path
+}
+
+TEST_F(H5Chunks, GuardedReadsEqualHdf5sAcrossChunkBoundaries) {
+  h5::File f = h5::File::open_read(path_);
+  for (const char* name : {"deflated", "unfiltered", "contiguous"}) {
+    EXPECT_EQ(h5::read<float>(f.root(), name), values_) << name;
+    for (auto [row0, n] : {std::pair<hsize_t, hsize_t>{0, 100}, {6, 2}, {7, 7}, {13, 30}, {99, 1}, {98, 0}}) {
+      std::vector<float> got(n * 6, -1.f);
+      h5::read_rows(f.root(), name, row0, n, got.data());
+      EXPECT_EQ(got, std::vector<float>(values_.begin() + std::ptrdiff_t(row0 * 6),
+                                        values_.begin() + std::ptrdiff_t((row0 + n) * 6)))
+          << name << " rows " << row0 << " + " << n;
+    }
+  }
+  std::vector<float> out(6);
+  EXPECT_NE(error_of([&] { h5::read_rows(f.root(), "deflated", 100, 1, out.data()); }).find("out of range"),
+            std::string::npos);
+}
+
+TEST_F(H5Chunks, ADamagedDeflateChunkIsAOneLineErrorNamingItsRows) {
+  const auto [addr, size] = chunk_bytes_of(path_, "deflated", 7, 3);
+  overwrite(path_, addr + size / 3, std::string(16, '\x5a'));
+  h5::File f = h5::File::open_read(path_);
+  std::vector<float> out(7 * 6);
+  EXPECT_NO_THROW(h5::read_rows(f.root(), "deflated", 0, 7, out.data()));  // chunk 0 is intact
+  const std::string err = error_of([&] { h5::read_rows(f.root(), "deflated", 7, 7, out.data()); });
+  EXPECT_NE(err.find("'deflated': chunk of rows [7, 14)"), std::string::npos) << err;
+  EXPECT_EQ(err.find('\n'), std::string::npos) << err;
+  EXPECT_FALSE(error_of([&] { h5::read<float>(f.root(), "deflated"); }).empty());
+}
+
+TEST_F(H5Chunks, AnImpossibleStoredSizeIsRefusedBeforeAnyAllocation) {
+  {  // rows of 64 incompressible floats: a chunk of 7 rows stores more than 1.5 kB
+    h5::File f = h5::File::create(path_);
+    std::vector<float> noise(100 * 64);
+    uint32_t x = 12345;
+    for (float& v : noise) v = float(x = x * 1664525u + 1013904223u);
+    h5::write(f.root(), "noise", noise, {100, 64}, h5::WriteOptions{7, 1, true});
+  }
+  h5::File f = h5::File::open_read(path_);
+  h5::Handle ds(H5Dopen2(f.id(), "noise", H5P_DEFAULT), h5::Handle::Kind::Dataset);
+  h5::ChunkLayout l = h5::chunk_layout(ds.id(), H5T_NATIVE_FLOAT, {100, 64});
+  std::vector<uint8_t> out, scratch;
+  EXPECT_NO_THROW(h5::decode_chunk(ds.id(), l, {100, 64}, 0, out, scratch, "probe"));
+  l.row_bytes = 1;  // as if the header promised rows far smaller than what is stored
+  const std::string err = error_of([&] { h5::decode_chunk(ds.id(), l, {100, 64}, 0, out, scratch, "probe"); });
+  EXPECT_NE(err.find("probe: chunk of rows [0, 7): stored size"), std::string::npos) << err;
+  EXPECT_NE(err.find("impossible"), std::string::npos) << err;
+}
+
+TEST_F(H5Chunks, FilesWeWriteCarryHeaderChecksums) {
+  // Superblock version 2 or 3 (HDF5 1.8's format) has a checksum, and so do its object headers.
+  std::ifstream in(path_, std::ios::binary);
+  std::vector<char> head(9);
+  in.read(head.data(), 9);
+  ASSERT_EQ(std::string(head.data() + 1, 3), "HDF");
+  EXPECT_GE(int(head[8]), 2) << "superblock version";
+}
+
+TEST_F(H5Chunks, ADamagedAttributeHeaderIsRefusedNotParsed) {
+  {
+    h5::File f = h5::File::create(path_);
+    h5::set_attr(f.root(), "probe_attribute_name", std::string("value"));
+  }
+  std::ifstream in(path_, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t at = bytes.find("probe_attribute_name");
+  ASSERT_NE(at, std::string::npos);
+  overwrite(path_, at + 3, "Q");  // one byte of the attribute's name, inside the object header
+  const std::string err = error_of([&] {
+    h5::File f = h5::File::open_read(path_);
+    h5::attr_string(f.root(), "probe_attribute_name");
+  });
+  EXPECT_NE(err.find(path_), std::string::npos) << err;
+  EXPECT_NE(err.find("damaged"), std::string::npos) << err;  // the checksum, not a missing name
+}
+
+TEST(H5Headers, AnAttributeWhoseDataOverrunsItsMessageIsRefused) {
+  // HDF5's default ("earliest") format, as h5py and older tools write it: no header checksums.
+  const std::string path = temp_path("v1attr.h5");
+  {
+    hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    hid_t space = H5Screate(H5S_SCALAR);
+    hid_t a = H5Acreate2(f, "num_samples", H5T_STD_I64LE, space, H5P_DEFAULT, H5P_DEFAULT);
+    const int64_t v = 42;
+    H5Awrite(a, H5T_NATIVE_INT64, &v);
+    H5Aclose(a), H5Sclose(space), H5Fclose(f);
+  }
+  {
+    h5::File f = h5::File::open_read(path);
+    EXPECT_EQ(h5::attr_int(f.root(), "num_samples"), 42);  // the check passes intact headers
+  }
+  // Version-1 attribute message: 8 bytes, the name padded to 8 ("num_samples\0" -> 16), then the
+  // datatype, whose bytes 4-7 are its size: 8 -> 40, as in tests/fuzz/regressions/anchors.
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t name = bytes.find("num_samples");
+  ASSERT_NE(name, std::string::npos);
+  ASSERT_EQ(bytes[name + 16 + 4], '\x08');
+  overwrite(path, name + 16 + 4, "\x28");
+  const std::string err = error_of([&] {
+    h5::File f = h5::File::open_read(path);
+    h5::attr_int(f.root(), "num_samples");
+  });
+  EXPECT_NE(err.find(path + ": damaged attribute message"), std::string::npos) << err;
+  EXPECT_NE(err.find("1 values of 40 bytes in 8 bytes of data"), std::string::npos) << err;
+  std::filesystem::remove(path);
+}
+
+}  // namespace

@@ -1,0 +1,130 @@
+#include "util/h5_chunks.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+
+#include "util/chunk_codec.h"
+#include "util/error.h"
+
+namespace tddm::h5 {
+
+namespace {
+
+int64_t now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+size_t row_elements(const Dims& dims) {
+  size_t n = 1;
+  for (size_t d = 1; d < dims.size(); ++d) n *= size_t(dims[d]);
+  return n;
+}
+
+}  // namespace
+
+ChunkLayout chunk_layout(hid_t dataset, hid_t mem_type, const Dims& dims) {
+  ChunkLayout l;
+  l.row_bytes = row_elements(dims) * H5Tget_size(mem_type);
+  Handle dcpl(H5Dget_create_plist(dataset), Handle::Kind::Plist);
+  if (dims.empty() || H5Pget_layout(dcpl.id()) != H5D_CHUNKED) return l;
+  Dims chunk(dims.size());
+  if (H5Pget_chunk(dcpl.id(), int(chunk.size()), chunk.data()) != int(chunk.size())) return l;
+  l.chunk_rows = chunk[0];
+  l.whole_rows = chunk[0] > 0;
+  for (size_t d = 1; d < chunk.size(); ++d) l.whole_rows = l.whole_rows && chunk[d] == dims[d];
+  bool known_filters = true;
+  const int n = H5Pget_nfilters(dcpl.id());
+  for (int i = 0; i < n; ++i) {
+    unsigned flags = 0, config = 0;
+    size_t nelem = 8;
+    unsigned values[8];
+    char name[64];
+    const H5Z_filter_t f = H5Pget_filter2(dcpl.id(), unsigned(i), &flags, &nelem, values, sizeof(name), name, &config);
+    if (f == H5Z_FILTER_SHUFFLE) l.filters.push_back(Filter::Shuffle);
+    else if (f == H5Z_FILTER_DEFLATE) l.filters.push_back(Filter::Deflate);
+    else known_filters = false;  // some other filter (or a damaged pipeline message): HDF5's path
+  }
+  Handle file_type(H5Dget_type(dataset), Handle::Kind::Datatype);
+  l.decodable = l.whole_rows && known_filters && file_type.valid() && H5Tequal(file_type.id(), mem_type) > 0;
+  return l;
+}
+
+void decode_chunk(hid_t dataset, const ChunkLayout& layout, const Dims& dims, hsize_t c, std::vector<uint8_t>& out,
+                  std::vector<uint8_t>& scratch, const std::string& where, int64_t* hdf5_ns) {
+  TDDM_CHECK(layout.decodable, where, ": chunks not decodable here (layout, filters or element type)");
+  const hsize_t cr = layout.chunk_rows, rows = dims[0];
+  if (c >= (rows + cr - 1) / cr) fail(where, ": chunk ", c, " out of range");
+  const size_t chunk_bytes = size_t(cr) * layout.row_bytes;
+  const std::string what = cat(where, ": chunk of rows [", c * cr, ", ", std::min(rows, (c + 1) * cr), ")");
+  Dims offset(dims.size(), 0);
+  offset[0] = c * cr;
+  const int64_t t0 = now_ns();
+  hsize_t stored = 0;
+  const herr_t located = H5Dget_chunk_storage_size(dataset, offset.data(), &stored);
+  if (located < 0) {
+    if (hdf5_ns) *hdf5_ns += now_ns() - t0;
+    fail(what, ": cannot locate the chunk");
+  }
+  if (stored == 0) {  // never written: HDF5's fill value, zero
+    out.assign(chunk_bytes, 0);
+    if (hdf5_ns) *hdf5_ns += now_ns() - t0;
+    return;
+  }
+  // Deflate never stores more than its input plus a small overhead; anything larger is damage (and
+  // must not become an allocation).
+  if (stored > chunk_bytes + chunk_bytes / 1000 + 1024) {
+    if (hdf5_ns) *hdf5_ns += now_ns() - t0;
+    fail(what, ": stored size of ", stored, " bytes is impossible for ", chunk_bytes, " bytes of rows");
+  }
+  out.resize(stored);
+  uint32_t mask = 0;
+  const herr_t read = H5Dread_chunk(dataset, H5P_DEFAULT, offset.data(), &mask, out.data());
+  if (hdf5_ns) *hdf5_ns += now_ns() - t0;
+  if (read < 0) fail(what, ": cannot read (truncated file?)");
+  // Undo the filters in reverse order, skipping those HDF5 marked as not applied to this chunk.
+  for (int i = int(layout.filters.size()) - 1; i >= 0; --i) {
+    if (mask & (1u << i)) continue;
+    scratch.resize(chunk_bytes);
+    if (layout.filters[size_t(i)] == Filter::Deflate) {
+      const std::string err = codec::inflate_exact(out.data(), out.size(), scratch.data(), chunk_bytes);
+      if (!err.empty()) fail(what, ": ", err);
+    } else {
+      if (out.size() != chunk_bytes) fail(what, ": stored ", out.size(), " bytes, expected ", chunk_bytes);
+      const size_t elem = layout.row_bytes / std::max<size_t>(1, row_elements(dims));
+      codec::unshuffle(out.data(), scratch.data(), chunk_bytes, elem);
+    }
+    out.swap(scratch);
+  }
+  if (out.size() != chunk_bytes) fail(what, ": decoded ", out.size(), " bytes, expected ", chunk_bytes);
+}
+
+void read_rows_guarded(hid_t dataset, hid_t mem_type, const Dims& dims, hsize_t row0, hsize_t n, void* out,
+                       const std::string& where) {
+  const hsize_t rows = dims.empty() ? 0 : dims[0];
+  if (row0 > rows || n > rows - row0) fail(where, ": rows [", row0, ", ", row0 + n, ") out of range (", rows, " rows)");
+  if (n == 0) return;
+  const ChunkLayout layout = chunk_layout(dataset, mem_type, dims);
+  if (!layout.decodable) {
+    Dims start(dims.size(), 0), count = dims;
+    start[0] = row0, count[0] = n;
+    Handle fspace(H5Dget_space(dataset), Handle::Kind::Dataspace);
+    H5Sselect_hyperslab(fspace.id(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr);
+    Handle mspace(H5Screate_simple(int(count.size()), count.data(), nullptr), Handle::Kind::Dataspace);
+    if (H5Dread(dataset, mem_type, mspace.id(), fspace.id(), H5P_DEFAULT, out) < 0)
+      fail(where, ": read of rows [", row0, ", ", row0 + n, ") failed (corrupt or truncated data)");
+    return;
+  }
+  std::vector<uint8_t> chunk, scratch;
+  auto* dst = static_cast<uint8_t*>(out);
+  const hsize_t cr = layout.chunk_rows;
+  for (hsize_t r = row0; r < row0 + n;) {
+    const hsize_t c = r / cr, end = std::min(row0 + n, (c + 1) * cr);
+    decode_chunk(dataset, layout, dims, c, chunk, scratch, where);
+    std::memcpy(dst, chunk.data() + (r - c * cr) * layout.row_bytes, (end - r) * layout.row_bytes);
+    dst += (end - r) * layout.row_bytes, r = end;
+  }
+}
+
+}  // namespace tddm::h5

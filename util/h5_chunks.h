@@ -1,0 +1,41 @@
+// Chunked datasets read without HDF5's filter pipeline. libhdf5 1.10.8 (Debian 12) overflows its
+// buffers on some damaged deflate chunks (docs/reliability.md); reading a chunk's stored bytes with
+// H5Dread_chunk and undoing shuffle and deflate here, with every size checked, turns that damage
+// into a one-line error. It also lets threads decode in parallel outside HDF5's global lock.
+#pragma once
+#include <hdf5.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "util/h5.h"
+
+namespace tddm::h5 {
+
+enum class Filter { Shuffle, Deflate };
+
+// How a dataset is stored, and whether decode_chunk can read it: chunked along axis 0 only (a chunk
+// spans whole rows), shuffle and deflate as its only filters, and its element type in the file
+// equal to the one asked for (no byte-order or width conversion).
+struct ChunkLayout {
+  hsize_t chunk_rows = 0;       // 0: not chunked
+  bool whole_rows = false;      // chunked along axis 0 only
+  std::vector<Filter> filters;  // in the order HDF5 applied them when writing
+  bool decodable = false;
+  size_t row_bytes = 0;         // bytes of one row of the asked-for type
+};
+ChunkLayout chunk_layout(hid_t dataset, hid_t mem_type, const Dims& dims);
+
+// Chunk c of a decodable dataset: stored bytes read with H5Dread_chunk, filters undone here. `out`
+// receives chunk_rows * row_bytes bytes; `scratch` is a second buffer. `where` names the dataset in
+// errors ("file: 'name'"). HDF5's share of the time is added to *hdf5_ns when given.
+void decode_chunk(hid_t dataset, const ChunkLayout& layout, const Dims& dims, hsize_t c, std::vector<uint8_t>& out,
+                  std::vector<uint8_t>& scratch, const std::string& where, int64_t* hdf5_ns = nullptr);
+
+// Rows [row0, row0 + n) of a dataset in mem_type into out: chunk by chunk through decode_chunk when
+// the layout is decodable, else through H5Dread.
+void read_rows_guarded(hid_t dataset, hid_t mem_type, const Dims& dims, hsize_t row0, hsize_t n, void* out,
+                       const std::string& where);
+
+}  // namespace tddm::h5

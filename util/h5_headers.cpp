@@ -1,0 +1,126 @@
+// Attribute messages of version-1 object headers, checked before HDF5 parses them. Files in HDF5
+// 1.8's format (what File::create writes) have version-2 headers with checksums, which HDF5
+// verifies itself; version-1 headers (HDF5's default "earliest" format, h5py's too) have none, and
+// libhdf5 1.10.8 reads past an attribute message whose declared name, datatype or dataspace sizes
+// exceed the message (docs/reliability.md). Layouts: HDF5 File Format Specification, sections
+// IV.A.1.a (version-1 object header) and IV.A.2.m (attribute message).
+#include "util/h5_headers.h"
+
+#include <cstring>
+
+#include "util/error.h"
+
+namespace tddm::h5 {
+
+namespace {
+
+constexpr uint16_t kContinuation = 0x10, kAttribute = 0x0C;
+constexpr size_t kMaxMessages = 1 << 16;  // a header's message count is a 16-bit field
+
+uint64_t little_endian(const uint8_t* p, size_t n) {
+  uint64_t v = 0;
+  for (size_t i = 0; i < n; ++i) v |= uint64_t(p[i]) << (8 * i);
+  return v;
+}
+
+size_t pad8(size_t n) { return (n + 7) / 8 * 8; }
+
+// Sizes of file offsets and lengths, from the superblock at the file's start.
+struct Sizes {
+  size_t offsets = 8, lengths = 8;
+};
+
+Sizes superblock_sizes(const std::string& path, const std::string& where) {
+  uint8_t sb[16];
+  if (!read_file_bytes(path, 0, sb, sizeof(sb))) return {};
+  Sizes s;
+  if (sb[8] <= 1) s.offsets = sb[13], s.lengths = sb[14];
+  else s.offsets = sb[9], s.lengths = sb[10];
+  if (s.offsets < 2 || s.offsets > 8 || s.lengths < 2 || s.lengths > 8)
+    fail(where, ": damaged superblock (sizes of offsets ", s.offsets, " and lengths ", s.lengths, ")");
+  return s;
+}
+
+// Elements of a dataspace message (versions 1 and 2), or -1 when it cannot tell.
+int64_t dataspace_elements(const uint8_t* d, size_t size, size_t lengths) {
+  if (size < 4) return -1;
+  const unsigned version = d[0], rank = d[1];
+  if (version == 2 && d[3] == 2) return 0;  // the null dataspace
+  const size_t first = version == 1 ? 8 : version == 2 ? 4 : 0;
+  if (first == 0 || first + rank * lengths > size) return -1;
+  uint64_t n = 1;
+  for (unsigned r = 0; r < rank; ++r) {
+    const uint64_t dim = little_endian(d + first + r * lengths, lengths);
+    if (dim != 0 && n > (uint64_t(1) << 40) / dim) return -1;
+    n *= dim;
+  }
+  return int64_t(n);
+}
+
+// Name, datatype, dataspace and data of an attribute message must all lie inside it: HDF5 copies
+// nelements * datatype size bytes of data out of the message without checking.
+void check_attribute(const uint8_t* m, size_t size, size_t lengths, const std::string& where, uint64_t at) {
+  auto damaged = [&](auto&&... why) { fail(where, ": damaged attribute message at byte ", at, " (", why..., ")"); };
+  if (size < 8) damaged(size, " bytes");
+  const unsigned version = m[0];
+  const size_t name = little_endian(m + 2, 2), type = little_endian(m + 4, 2), space = little_endian(m + 6, 2);
+  if (version < 1 || version > 3) damaged("version ", version);
+  const bool padded = version == 1, shared = version >= 2 && (m[1] & 0x03);
+  auto span = [&](size_t n) { return padded ? pad8(n) : n; };
+  const size_t type_at = (version == 3 ? 9 : 8) + span(name), space_at = type_at + span(type),
+               data_at = space_at + span(space);
+  if (data_at > size) damaged("its parts take ", data_at, " of ", size, " bytes");
+  if (shared || type < 8) return;  // a shared datatype or dataspace: HDF5 reads it from elsewhere
+  const unsigned type_class = m[type_at] & 0x0f;
+  if (type_class == 9) return;  // variable-length data: references, sized differently in memory
+  const uint64_t type_size = little_endian(m + type_at + 4, 4);
+  const int64_t elements = dataspace_elements(m + space_at, space, lengths);
+  if (elements < 0) damaged("an unreadable dataspace");
+  if (type_size * uint64_t(elements) > size - data_at)
+    damaged(elements, " values of ", type_size, " bytes in ", size - data_at, " bytes of data");
+}
+
+}  // namespace
+
+void check_attribute_messages(const Location& loc) {
+  const std::string& path = loc.file();
+  const std::string where = loc.path().empty() ? path : cat(path, ": '", loc.path(), "'");
+  H5O_info_t info;
+  if (H5Oget_info2(loc.id(), &info, H5O_INFO_BASIC) < 0) fail(where, ": cannot read the object header (damaged file?)");
+  uint8_t prefix[16];
+  if (!read_file_bytes(path, info.addr, prefix, sizeof(prefix))) return;  // HDF5 read it: not ours to judge
+  if (prefix[0] != 1) return;  // "OHDR": a version-2 header, checksummed
+  // Addresses are relative to the superblock; with a user block in front of it we do not look.
+  uint8_t signature[8];
+  if (!read_file_bytes(path, 0, signature, 8) || std::memcmp(signature, "\x89HDF\r\n\x1a\n", 8) != 0) return;
+  const Sizes sizes = superblock_sizes(path, where);
+  const size_t messages = little_endian(prefix + 2, 2);
+  // Blocks of messages: the header's own (after its 16-byte prefix), then continuation blocks.
+  std::vector<std::pair<uint64_t, uint64_t>> blocks{{info.addr + 16, little_endian(prefix + 8, 4)}};
+  size_t seen = 0;
+  std::vector<uint8_t> block;
+  for (size_t b = 0; b < blocks.size() && seen < messages; ++b) {
+    const auto [start, length] = blocks[b];
+    if (length > (64u << 20) || blocks.size() > kMaxMessages)
+      fail(where, ": damaged object header (a block of ", length, " bytes)");
+    block.resize(length);
+    if (!read_file_bytes(path, start, block.data(), block.size()))
+      fail(where, ": damaged object header (a block past the end of the file)");
+    for (size_t off = 0; off + 8 <= block.size() && seen < messages; ++seen) {
+      const uint16_t type = uint16_t(little_endian(&block[off], 2));
+      const size_t size = little_endian(&block[off + 2], 2);
+      if (off + 8 + size > block.size())
+        fail(where, ": damaged object header (a message of ", size, " bytes past its block)");
+      const uint8_t* data = &block[off + 8];
+      const bool shared = block[off + 4] & 0x02;  // the message body is a reference, not an attribute
+      if (type == kAttribute && !shared) check_attribute(data, size, sizes.lengths, where, start + off);
+      if (type == kContinuation) {
+        if (size < sizes.offsets + sizes.lengths) fail(where, ": damaged object header (continuation message)");
+        blocks.emplace_back(little_endian(data, sizes.offsets), little_endian(data + sizes.offsets, sizes.lengths));
+      }
+      off += 8 + size;
+    }
+  }
+}
+
+}  // namespace tddm::h5

@@ -1,0 +1,12 @@
+// Checks of HDF5 object headers that libhdf5 1.10.8 does not make before it parses them
+// (util/h5_headers.cpp says which and why).
+#pragma once
+#include "util/h5.h"
+
+namespace tddm::h5 {
+
+// Throws, naming the file and object, when a version-1 object header holds an attribute message
+// whose parts do not fit in it; version-2 headers are left to HDF5's checksum.
+void check_attribute_messages(const Location& loc);
+
+}  // namespace tddm::h5
