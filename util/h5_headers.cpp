@@ -15,7 +15,7 @@ namespace tddm::h5 {
 namespace {
 
 constexpr uint16_t kContinuation = 0x10, kAttribute = 0x0C;
-constexpr size_t kMaxMessages = 1 << 16;  // a header's message count is a 16-bit field
+constexpr uint64_t kMaxHeaderBytes = uint64_t(64) << 20;
 
 uint64_t little_endian(const uint8_t* p, size_t n) {
   uint64_t v = 0;
@@ -76,7 +76,7 @@ void check_attribute(const uint8_t* m, size_t size, size_t lengths, const std::s
   const uint64_t type_size = little_endian(m + type_at + 4, 4);
   const int64_t elements = dataspace_elements(m + space_at, space, lengths);
   if (elements < 0) damaged("an unreadable dataspace");
-  if (type_size * uint64_t(elements) > size - data_at)
+  if (elements > 0 && type_size > (size - data_at) / uint64_t(elements))
     damaged(elements, " values of ", type_size, " bytes in ", size - data_at, " bytes of data");
 }
 
@@ -98,11 +98,13 @@ void check_attribute_messages(const Location& loc) {
   // Blocks of messages: the header's own (after its 16-byte prefix), then continuation blocks.
   std::vector<std::pair<uint64_t, uint64_t>> blocks{{info.addr + 16, little_endian(prefix + 8, 4)}};
   size_t seen = 0;
+  uint64_t total = 0;  // bytes of header read so far: HDF5 objects' headers are a few kB
   std::vector<uint8_t> block;
   for (size_t b = 0; b < blocks.size() && seen < messages; ++b) {
     const auto [start, length] = blocks[b];
-    if (length > (64u << 20) || blocks.size() > kMaxMessages)
-      fail(where, ": damaged object header (a block of ", length, " bytes)");
+    total += length;
+    if (length > kMaxHeaderBytes || total > kMaxHeaderBytes)
+      fail(where, ": damaged object header (", total, " bytes of header blocks)");
     block.resize(length);
     if (!read_file_bytes(path, start, block.data(), block.size()))
       fail(where, ": damaged object header (a block past the end of the file)");

@@ -127,6 +127,9 @@ TEST_F(H5Chunks, AnImpossibleStoredSizeIsRefusedBeforeAnyAllocation) {
   const std::string err = error_of([&] { h5::decode_chunk(ds.id(), l, {100, 64}, 0, out, scratch, "probe"); });
   EXPECT_NE(err.find("probe: chunk of rows [0, 7): stored size"), std::string::npos) << err;
   EXPECT_NE(err.find("impossible"), std::string::npos) << err;
+  l.row_bytes = size_t(1) << 30;  // as if the header declared chunks of 7 GiB
+  EXPECT_NE(error_of([&] { h5::decode_chunk(ds.id(), l, {100, 64}, 0, out, scratch, "probe"); }).find("more than 1 GiB"),
+            std::string::npos);
 }
 
 TEST_F(H5Chunks, FilesWeWriteCarryHeaderChecksums) {
