@@ -43,7 +43,11 @@ if [ "$SANITIZE" = 1 ]; then
   #   ShippedModels.EveryFolderLoadsAndPlansItsCheckSceneAsCommitted: its committed plans are gcc -O3's
   #          floating-point results; clang -O2 rounds differently (by up to 0.84 m at 8 s), which is not
   #          a memory or UB finding. Every other ShippedModels test runs.
-  SANITIZE_SKIP='^(mpi_.*|pytorch_roundtrip|ParallelForOrdered\.ReportsTheLowestFailingIndexWhateverTheThreads|ShippedModels\.EveryFolderLoadsAndPlansItsCheckSceneAsCommitted)$'
+  #   H5Chunks.ADamagedAttributeHeaderIsRefusedNotParsed: libhdf5 1.10.8 leaks the H5O_t (424 bytes,
+  #          allocated under H5F_open) of every object header that fails its checksum, whichever call
+  #          loads it (H5Oget_info2, H5Gopen2; reproduced with a 20-line C program against libhdf5
+  #          alone). The refusal it tests is HDF5's checksum; every other H5Chunks/H5Headers test runs.
+  SANITIZE_SKIP='^(mpi_.*|pytorch_roundtrip|ParallelForOrdered\.ReportsTheLowestFailingIndexWhateverTheThreads|ShippedModels\.EveryFolderLoadsAndPlansItsCheckSceneAsCommitted|H5Chunks\.ADamagedAttributeHeaderIsRefusedNotParsed)$'
   stage "sanitizer build (clang, ASan + UBSan)"
   if [ ! -f build-san/CMakeCache.txt ]; then
     CC=clang CXX=clang++ cmake -S . -B build-san -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTDDM_SANITIZE=ON -DTDDM_FUZZ=ON \
