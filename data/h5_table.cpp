@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cstring>
 
-#include "util/h5_chunks.h"
 #include "data/chunk_pipeline.h"
 #include "util/error.h"
 
@@ -20,7 +19,6 @@ std::string shape_text(const h5::Dims& d) {
   for (size_t i = 0; i < d.size(); ++i) s += (i ? ", " : "") + std::to_string(d[i]);
   return s + "]";
 }
-
 }  // namespace
 
 AppendTable::AppendTable(const h5::Location& parent, const std::string& name, hid_t type, size_t elem_size,
