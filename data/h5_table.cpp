@@ -113,34 +113,11 @@ Table::Table(const h5::Location& loc, const std::string& name, hid_t type, const
 }
 
 void Table::read_hdf5(hsize_t row0, hsize_t n, void* out) const {
-  if (row0 > rows() || n > rows() - row0)
-    fail(where_, ": rows [", row0, ", ", row0 + n, ") out of range (", rows(), " rows)");
-  if (n == 0) return;
-  h5::Dims start(dims_.size(), 0), count = dims_;
-  start[0] = row0, count[0] = n;
-  h5::Handle fspace(H5Dget_space(ds_.id()), h5::Handle::Kind::Dataspace);
-  H5Sselect_hyperslab(fspace.id(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr);
-  h5::Handle mspace(H5Screate_simple(int(count.size()), count.data(), nullptr), h5::Handle::Kind::Dataspace);
-  if (H5Dread(ds_.id(), type_, mspace.id(), fspace.id(), H5P_DEFAULT, out) < 0)
-    fail(where_, ": read of rows [", row0, ", ", row0 + n, ") failed (corrupt or truncated data)");
+  h5::read_rows_hdf5(ds_.id(), type_, dims_, row0, n, out, where_);
 }
 
 void Table::read_raw(hsize_t row0, hsize_t n, void* out) const {
-  if (!layout_.decodable) return read_hdf5(row0, n, out);
-  if (row0 > rows() || n > rows() - row0)
-    fail(where_, ": rows [", row0, ", ", row0 + n, ") out of range (", rows(), " rows)");
-  const hsize_t cr = layout_.chunk_rows;
-  auto* dst = static_cast<uint8_t*>(out);
-  for (hsize_t r = row0; r < row0 + n;) {
-    const hsize_t c = r / cr, end = std::min(row0 + n, (c + 1) * cr);
-    if (c != cached_chunk_) {
-      cached_chunk_ = ~hsize_t(0);  // stays unset if decoding throws
-      decode_chunk(c, cached_, scratch_);
-      cached_chunk_ = c;
-    }
-    std::memcpy(dst, cached_.data() + (r - c * cr) * layout_.row_bytes, (end - r) * layout_.row_bytes);
-    dst += (end - r) * layout_.row_bytes, r = end;
-  }
+  h5::read_rows_guarded(ds_.id(), type_, dims_, layout_, row0, n, out, where_, cache_);
 }
 
 void Table::decode_chunk(hsize_t c, std::vector<uint8_t>& out, std::vector<uint8_t>& scratch, int64_t* hdf5_ns) const {

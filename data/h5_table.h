@@ -128,9 +128,7 @@ class Table {
   h5::Dims dims_;
   size_t row_size_ = 1;
   h5::ChunkLayout layout_;
-  // The chunk read_raw decoded last, and its index (rows() = none yet).
-  mutable std::vector<uint8_t> cached_, scratch_;
-  mutable hsize_t cached_chunk_ = ~hsize_t(0);
+  mutable h5::ChunkCache cache_;  // the chunk read_raw decoded last
 };
 
 }  // namespace tddm::data::h5t

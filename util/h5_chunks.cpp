@@ -66,28 +66,30 @@ void decode_chunk(hid_t dataset, const ChunkLayout& layout, const Dims& dims, hs
   const std::string what = cat(where, ": chunk of rows [", c * cr, ", ", std::min(rows, (c + 1) * cr), ")");
   Dims offset(dims.size(), 0);
   offset[0] = c * cr;
-  const int64_t t0 = now_ns();
+  // HDF5's share of the time, counted on every way out.
+  struct Hdf5Time {
+    int64_t* total;
+    int64_t t0 = now_ns();
+    void stop() {
+      if (total) *total += now_ns() - t0;
+      total = nullptr;
+    }
+    ~Hdf5Time() { stop(); }
+  } hdf5_time{hdf5_ns};
   hsize_t stored = 0;
-  const herr_t located = H5Dget_chunk_storage_size(dataset, offset.data(), &stored);
-  if (located < 0) {
-    if (hdf5_ns) *hdf5_ns += now_ns() - t0;
-    fail(what, ": cannot locate the chunk");
-  }
+  if (H5Dget_chunk_storage_size(dataset, offset.data(), &stored) < 0) fail(what, ": cannot locate the chunk");
   if (stored == 0) {  // never written: HDF5's fill value, zero
     out.assign(chunk_bytes, 0);
-    if (hdf5_ns) *hdf5_ns += now_ns() - t0;
     return;
   }
   // Deflate never stores more than its input plus a small overhead; anything larger is damage (and
   // must not become an allocation).
-  if (stored > chunk_bytes + chunk_bytes / 1000 + 1024) {
-    if (hdf5_ns) *hdf5_ns += now_ns() - t0;
+  if (stored > chunk_bytes + chunk_bytes / 1000 + 1024)
     fail(what, ": stored size of ", stored, " bytes is impossible for ", chunk_bytes, " bytes of rows");
-  }
   out.resize(stored);
   uint32_t mask = 0;
   const herr_t read = H5Dread_chunk(dataset, H5P_DEFAULT, offset.data(), &mask, out.data());
-  if (hdf5_ns) *hdf5_ns += now_ns() - t0;
+  hdf5_time.stop();
   if (read < 0) fail(what, ": cannot read (truncated file?)");
   // Undo the filters in reverse order, skipping those HDF5 marked as not applied to this chunk.
   for (int i = int(layout.filters.size()) - 1; i >= 0; --i) {
@@ -106,31 +108,48 @@ void decode_chunk(hid_t dataset, const ChunkLayout& layout, const Dims& dims, hs
   if (out.size() != chunk_bytes) fail(what, ": decoded ", out.size(), " bytes, expected ", chunk_bytes);
 }
 
-void read_rows_guarded(hid_t dataset, hid_t mem_type, const Dims& dims, hsize_t row0, hsize_t n, void* out,
-                       const std::string& where) {
+namespace {
+void check_rows(const Dims& dims, hsize_t row0, hsize_t n, const std::string& where) {
   const hsize_t rows = dims.empty() ? 0 : dims[0];
   if (row0 > rows || n > rows - row0) fail(where, ": rows [", row0, ", ", row0 + n, ") out of range (", rows, " rows)");
+}
+}  // namespace
+
+void read_rows_hdf5(hid_t dataset, hid_t mem_type, const Dims& dims, hsize_t row0, hsize_t n, void* out,
+                    const std::string& where) {
+  check_rows(dims, row0, n, where);
   if (n == 0) return;
-  const ChunkLayout layout = chunk_layout(dataset, mem_type, dims);
-  if (!layout.decodable) {
-    Dims start(dims.size(), 0), count = dims;
-    start[0] = row0, count[0] = n;
-    Handle fspace(H5Dget_space(dataset), Handle::Kind::Dataspace);
-    H5Sselect_hyperslab(fspace.id(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr);
-    Handle mspace(H5Screate_simple(int(count.size()), count.data(), nullptr), Handle::Kind::Dataspace);
-    if (H5Dread(dataset, mem_type, mspace.id(), fspace.id(), H5P_DEFAULT, out) < 0)
-      fail(where, ": read of rows [", row0, ", ", row0 + n, ") failed (corrupt or truncated data)");
-    return;
-  }
-  std::vector<uint8_t> chunk, scratch;
+  Dims start(dims.size(), 0), count = dims;
+  start[0] = row0, count[0] = n;
+  Handle fspace(H5Dget_space(dataset), Handle::Kind::Dataspace);
+  H5Sselect_hyperslab(fspace.id(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr);
+  Handle mspace(H5Screate_simple(int(count.size()), count.data(), nullptr), Handle::Kind::Dataspace);
+  if (H5Dread(dataset, mem_type, mspace.id(), fspace.id(), H5P_DEFAULT, out) < 0)
+    fail(where, ": read of rows [", row0, ", ", row0 + n, ") failed (corrupt or truncated data)");
+}
+
+void read_rows_guarded(hid_t dataset, hid_t mem_type, const Dims& dims, const ChunkLayout& layout, hsize_t row0,
+                       hsize_t n, void* out, const std::string& where, ChunkCache& cache) {
+  if (!layout.decodable) return read_rows_hdf5(dataset, mem_type, dims, row0, n, out, where);
+  check_rows(dims, row0, n, where);
   auto* dst = static_cast<uint8_t*>(out);
   const hsize_t cr = layout.chunk_rows;
   for (hsize_t r = row0; r < row0 + n;) {
     const hsize_t c = r / cr, end = std::min(row0 + n, (c + 1) * cr);
-    decode_chunk(dataset, layout, dims, c, chunk, scratch, where);
-    std::memcpy(dst, chunk.data() + (r - c * cr) * layout.row_bytes, (end - r) * layout.row_bytes);
+    if (c != cache.chunk) {
+      cache.chunk = ~hsize_t(0);  // stays unset if decoding throws
+      decode_chunk(dataset, layout, dims, c, cache.decoded, cache.scratch, where);
+      cache.chunk = c;
+    }
+    std::memcpy(dst, cache.decoded.data() + (r - c * cr) * layout.row_bytes, (end - r) * layout.row_bytes);
     dst += (end - r) * layout.row_bytes, r = end;
   }
+}
+
+void read_rows_guarded(hid_t dataset, hid_t mem_type, const Dims& dims, hsize_t row0, hsize_t n, void* out,
+                       const std::string& where) {
+  ChunkCache cache;
+  read_rows_guarded(dataset, mem_type, dims, chunk_layout(dataset, mem_type, dims), row0, n, out, where, cache);
 }
 
 }  // namespace tddm::h5

@@ -33,9 +33,21 @@ ChunkLayout chunk_layout(hid_t dataset, hid_t mem_type, const Dims& dims);
 void decode_chunk(hid_t dataset, const ChunkLayout& layout, const Dims& dims, hsize_t c, std::vector<uint8_t>& out,
                   std::vector<uint8_t>& scratch, const std::string& where, int64_t* hdf5_ns = nullptr);
 
-// Rows [row0, row0 + n) of a dataset in mem_type into out: chunk by chunk through decode_chunk when
-// the layout is decodable, else through H5Dread.
+// The chunk a reader decoded last, kept for its next read of nearby rows.
+struct ChunkCache {
+  std::vector<uint8_t> decoded, scratch;
+  hsize_t chunk = ~hsize_t(0);  // none yet
+};
+
+// Rows [row0, row0 + n) of a dataset in mem_type into out: chunk by chunk through decode_chunk
+// (with `cache`) when the layout is decodable, else through read_rows_hdf5.
+void read_rows_guarded(hid_t dataset, hid_t mem_type, const Dims& dims, const ChunkLayout& layout, hsize_t row0,
+                       hsize_t n, void* out, const std::string& where, ChunkCache& cache);
+// The same, for a one-off read: the layout looked up, no cache kept.
 void read_rows_guarded(hid_t dataset, hid_t mem_type, const Dims& dims, hsize_t row0, hsize_t n, void* out,
                        const std::string& where);
+// The same rows through H5Dread: HDF5's own filters and type conversion, for any layout.
+void read_rows_hdf5(hid_t dataset, hid_t mem_type, const Dims& dims, hsize_t row0, hsize_t n, void* out,
+                    const std::string& where);
 
 }  // namespace tddm::h5

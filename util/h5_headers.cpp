@@ -7,6 +7,7 @@
 #include "util/h5_headers.h"
 
 #include <cstring>
+#include <optional>
 
 #include "util/error.h"
 
@@ -25,14 +26,16 @@ uint64_t little_endian(const uint8_t* p, size_t n) {
 
 size_t pad8(size_t n) { return (n + 7) / 8 * 8; }
 
-// Sizes of file offsets and lengths, from the superblock at the file's start.
+// Sizes of file offsets and lengths, from the superblock at the file's start; none when the file
+// does not start with one (addresses are relative to the superblock, and we do not look past a
+// user block in front of it).
 struct Sizes {
   size_t offsets = 8, lengths = 8;
 };
 
-Sizes superblock_sizes(const std::string& path, const std::string& where) {
+std::optional<Sizes> superblock_sizes(const std::string& path, const std::string& where) {
   uint8_t sb[16];
-  if (!read_file_bytes(path, 0, sb, sizeof(sb))) return {};
+  if (!read_file_bytes(path, 0, sb, sizeof(sb)) || std::memcmp(sb, "\x89HDF\r\n\x1a\n", 8) != 0) return std::nullopt;
   Sizes s;
   if (sb[8] <= 1) s.offsets = sb[13], s.lengths = sb[14];
   else s.offsets = sb[9], s.lengths = sb[10];
@@ -90,10 +93,9 @@ void check_attribute_messages(const Location& loc) {
   uint8_t prefix[16];
   if (!read_file_bytes(path, info.addr, prefix, sizeof(prefix))) return;  // HDF5 read it: not ours to judge
   if (prefix[0] != 1) return;  // "OHDR": a version-2 header, checksummed
-  // Addresses are relative to the superblock; with a user block in front of it we do not look.
-  uint8_t signature[8];
-  if (!read_file_bytes(path, 0, signature, 8) || std::memcmp(signature, "\x89HDF\r\n\x1a\n", 8) != 0) return;
-  const Sizes sizes = superblock_sizes(path, where);
+  const std::optional<Sizes> found = superblock_sizes(path, where);
+  if (!found) return;
+  const Sizes sizes = *found;
   const size_t messages = little_endian(prefix + 2, 2);
   // Blocks of messages: the header's own (after its 16-byte prefix), then continuation blocks.
   std::vector<std::pair<uint64_t, uint64_t>> blocks{{info.addr + 16, little_endian(prefix + 8, 4)}};
