@@ -7,6 +7,7 @@ add_library(tddm_autograd STATIC
   ops_norm.cpp
   ops_attention.cpp
   ops_loss.cpp
+  ops_features.cpp
 )
 target_link_libraries(tddm_autograd PUBLIC tddm_util Eigen3::Eigen OpenMP::OpenMP_CXX)
 if(TDDM_WITH_OPENBLAS)

@@ -94,4 +94,12 @@ template <class T> Var<T> dropout(Var<T> x, double p, uint64_t seed);
 // dropout(gelu(x, approx), p, seed) in one op, with the same mask (the MLP's activation and dropout).
 template <class T> Var<T> gelu_dropout(Var<T> x, GeluApprox approx, double p, uint64_t seed);
 
+// ---- feature ops: data, no gradient (ops_features.cpp) ----
+// x [P.., R..], P.. = x.shape[:first_axis] -> [P..]: 1 where any trailing element is nonzero, else 0.
+template <class T> Var<T> nonzero_any(Var<T> x, int first_axis);
+// (dx, dy) [.., 2] -> (cos h, sin h) [.., 2], h = atan2(dy, dx).
+template <class T> Var<T> heading_unit(Var<T> x);
+// The sinusoidal embedding above of t [N] scaled by time_scale, with t a node (a graph input).
+template <class T> Var<T> timestep_embedding(Var<T> t, int dim, double max_period, double time_scale);
+
 }  // namespace tddm::ag

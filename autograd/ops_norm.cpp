@@ -111,6 +111,7 @@ Var<T> layernorm(Var<T> x, Var<T> gamma, Var<T> beta, double eps) {
   nd.saved[1] = rstd;
   nd.iarg[0] = gamma.valid();
   nd.iarg[1] = beta.valid();
+  nd.farg[0] = eps;  // read by the ONNX export
   return y;
 }
 
@@ -235,6 +236,7 @@ Var<T> layernorm_modulate(Var<T> x, Var<T> shift, Var<T> scale, double eps) {
   Var<T> y = tape.record("layernorm_modulate", out, {x, shift, scale}, layernorm_modulate_backward<T>);
   tape.node(y).saved[0] = mean;
   tape.node(y).saved[1] = rstd;
+  tape.node(y).farg[0] = eps;  // read by the ONNX export
   return y;
 }
 

@@ -9,5 +9,9 @@ add_library(tddm_infer STATIC
   plan_svg.cpp
   plan_trace.cpp
   probe.cpp
+  onnx_proto.cpp
+  onnx_graph.cpp
+  onnx_ops.cpp
+  onnx_export.cpp
 )
 target_link_libraries(tddm_infer PUBLIC tddm_nn tddm_sim tddm_data tddm_autograd tddm_util)

@@ -3,6 +3,7 @@ add_library(tddm_nn STATIC
   layers.cpp
   config.cpp
   encoder.cpp
+  encoder_dense.cpp
   decoder.cpp
   model.cpp
   safetensors.cpp

@@ -110,18 +110,10 @@ Var Decoder::embed_segments(Context& ctx, Var noisy) const {
 }
 
 // y_g = F_time(t_g) + F_navi(route): [R, G, D]; without TD-AdaLN one y from the mean timestep: [R, 1, D].
-Var Decoder::conditioning(Context& ctx, const Encoded& enc, const std::vector<float>& t, int64_t M) const {
+Var Decoder::conditioning(Context& ctx, const Encoded& enc, Var t, int64_t M) const {
   const int64_t B = enc.batch(), G = cfg_.decoder.groups, D = cfg_.hidden;
-  std::vector<float> times = t;
-  int64_t Gy = G;
-  if (!cfg_.decoder.td_adaln) {
-    times.assign(size_t(B * M), 0.0f);
-    for (int64_t r = 0; r < B * M; ++r) {
-      for (int64_t g = 0; g < G; ++g) times[r] += t[r * G + g];
-      times[r] /= float(G);
-    }
-    Gy = 1;
-  }
+  const int64_t Gy = cfg_.decoder.td_adaln ? G : 1;
+  Var times = cfg_.decoder.td_adaln ? t : ag::mean(ag::reshape(t, Shape{B * M, G}), 1);  // [B M Gy]
   Var y = ag::reshape(time_embed_.forward(ctx, times), Shape{B, M, Gy, D});
   y = ag::add(y, ag::reshape(enc.route, Shape{B, 1, 1, D}));
   return ag::reshape(y, Shape{B * M, Gy, D});
@@ -145,10 +137,14 @@ Var Decoder::final_layer(Context& ctx, Var x, Var silu_y) const {
 }
 
 DecoderOutput Decoder::forward(Context& ctx, const Encoded& enc, const Cache& cache, Var noisy, const std::vector<float>& t) const {
+  return forward(ctx, enc, cache, noisy, ctx.tape.constant_copy(t.data(), Shape{int64_t(t.size())}));
+}
+
+DecoderOutput Decoder::forward(Context& ctx, const Encoded& enc, const Cache& cache, Var noisy, Var t) const {
   const int64_t B = enc.batch(), M = noisy.dim(1), N = cfg_.decoder.segments, G = cfg_.decoder.groups;
   TDDM_CHECK(noisy.ndim() == 4 && noisy.dim(0) == B && noisy.dim(2) == cfg_.future && noisy.dim(3) == 4,
              "decoder: noisy anchors ", noisy.shape().str(), " must be [", B, ", M, ", cfg_.future, ", 4]");
-  TDDM_CHECK(int64_t(t.size()) == B * M * G, "decoder: ", t.size(), " timesteps for [", B, ", ", M, ", ", G, "]");
+  TDDM_CHECK(t.ndim() == 1 && t.dim(0) == B * M * G, "decoder: timesteps ", t.shape().str(), " for [", B, ", ", M, ", ", G, "]");
   Var silu_y = ag::silu(conditioning(ctx, enc, t, M));
   Var x = embed_segments(ctx, noisy);
   for (size_t i = 0; i < blocks_.size(); ++i) x = blocks_[i].forward(ctx, x, silu_y, cache.kv[i], enc.key_mask, B);

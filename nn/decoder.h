@@ -62,10 +62,12 @@ class Decoder {
   Cache precompute(Context& ctx, const Encoded& enc) const;
   // noisy [B, M, 80, 4] (normalized x_t of each anchor); t [B * M * G] (timestep per anchor and group).
   DecoderOutput forward(Context& ctx, const Encoded& enc, const Cache& cache, Var noisy, const std::vector<float>& t) const;
+  // t as a node [B * M * G].
+  DecoderOutput forward(Context& ctx, const Encoded& enc, const Cache& cache, Var noisy, Var t) const;
 
  private:
   Var embed_segments(Context& ctx, Var noisy) const;
-  Var conditioning(Context& ctx, const Encoded& enc, const std::vector<float>& t, int64_t M) const;
+  Var conditioning(Context& ctx, const Encoded& enc, Var t, int64_t M) const;
   Var final_layer(Context& ctx, Var x, Var silu_y) const;
 
   const ModelConfig& cfg_;

@@ -24,12 +24,22 @@ struct SceneInputs {
   int agent_slots = 32, static_slots = 5, lane_slots = 70, route_slots = 25;
 };
 
+// The same scene tensors as nodes of a tape, [B, slots, ...] each (the dense path's inputs, and the
+// ONNX encoder graph's inputs): SceneInputs' seven arrays with their batch and slot axes.
+struct SceneVars {
+  Var neighbor_agents_past, static_objects, lanes, lanes_speed_limit, lanes_has_speed_limit, route_lanes,
+      ego_current_state;
+};
+// Constants over the arrays of `in` (no copy).
+SceneVars scene_vars(Tape<float>& tape, const SceneInputs& in);
+
 // What the decoder attends to: tokens [B, T, D] with a key mask [B, T] (1 = a real object), and one
 // route vector [B, D] per scene.
 struct Encoded {
   Var tokens;
   Tensor<float> key_mask;
   Var route;
+  Var mask;  // the key mask as a node (the dense path only; its value is key_mask)
   int64_t batch() const { return tokens.dim(0); }
 };
 
@@ -53,6 +63,9 @@ class AgentEncoder {
   AgentEncoder(Registry& reg, const std::string& name, const ModelConfig& cfg);
   // -> [B, max_agents, D], zero rows for absent agents; valid[b * max_agents + p] set.
   Var forward(Context& ctx, const SceneInputs& in, std::vector<uint8_t>& valid) const;
+  // Dense path (encoder_dense.cpp): every slot encoded, absent ones zeroed by the mask.
+  // agents [B, slots, 21, 11] -> [B, max_agents, D]; valid [B, max_agents] (1 = present).
+  Var forward_dense(Context& ctx, Var agents, Var& valid) const;
 
  private:
   const ModelConfig& cfg_;
@@ -66,6 +79,8 @@ class StaticEncoder {
  public:
   StaticEncoder(Registry& reg, const std::string& name, const ModelConfig& cfg);
   Var forward(Context& ctx, const SceneInputs& in, std::vector<uint8_t>& valid) const;
+  // static_objects [B, slots, 10] -> [B, max_static, D]; valid [B, max_static].
+  Var forward_dense(Context& ctx, Var statics, Var& valid) const;
 
  private:
   const ModelConfig& cfg_;
@@ -76,6 +91,8 @@ class LaneEncoder {
  public:
   LaneEncoder(Registry& reg, const std::string& name, const ModelConfig& cfg);
   Var forward(Context& ctx, const SceneInputs& in, std::vector<uint8_t>& valid) const;
+  // lanes [B, slots, 20, 12], speed limit and its flag [B, slots, 1] -> [B, max_lanes, D]; valid [B, max_lanes].
+  Var forward_dense(Context& ctx, const SceneVars& in, Var& valid) const;
 
  private:
   const ModelConfig& cfg_;
@@ -108,9 +125,13 @@ class SceneEncoder {
   SceneEncoder(Registry& reg, const std::string& name, const ModelConfig& cfg);
   // tokens = [agents, static, lanes (, ego)] + position/type embedding, then fusion.
   Var forward(Context& ctx, const SceneInputs& in, Tensor<float>& key_mask) const;
+  // The same function as one graph of ops from the raw tensors (no host-side selection of present
+  // slots): what the ONNX export traces. mask [B, T] is the key mask as a node.
+  Var forward_dense(Context& ctx, const SceneVars& in, Var& mask) const;
 
  private:
   Var position_embedding(Context& ctx, const SceneInputs& in, const std::vector<uint8_t>& valid) const;
+  Var position_embedding_dense(Context& ctx, const SceneVars& in, Var valid) const;
 
   const ModelConfig& cfg_;
   AgentEncoder agents_;
@@ -126,6 +147,7 @@ class RouteEncoder {
   RouteEncoder(Registry& reg, const std::string& name, const ModelConfig& cfg);
   // -> [B, D]; zero for scenes without route lanes.
   Var forward(Context& ctx, const SceneInputs& in) const;
+  Var forward_dense(Context& ctx, Var route_lanes) const;  // route_lanes [B, slots, 20, 12]
 
  private:
   const ModelConfig& cfg_;

@@ -82,10 +82,8 @@ TimestepEmbedder::TimestepEmbedder(Registry& reg, const std::string& name, int64
     : fc1_(reg, join(name, "fc1"), freq_dim, dim), fc2_(reg, join(name, "fc2"), dim, dim), freq_dim_(freq_dim),
       time_scale_(time_scale) {}
 
-Var TimestepEmbedder::forward(Context& ctx, const std::vector<float>& t) const {
-  std::vector<float> scaled(t);
-  for (float& v : scaled) v = float(v * time_scale_);
-  Var e = ag::timestep_embedding<float>(ctx.tape, scaled, freq_dim_);
+Var TimestepEmbedder::forward(Context& ctx, Var t) const {
+  Var e = ag::timestep_embedding(t, freq_dim_, 1e4, time_scale_);
   return fc2_.forward(ctx, ag::silu(fc1_.forward(ctx, e)));
 }
 

@@ -87,8 +87,8 @@ class TimestepEmbedder {
  public:
   TimestepEmbedder() = default;
   TimestepEmbedder(Registry& reg, const std::string& name, int64_t dim, int freq_dim = 256, double time_scale = 1.0);
-  // t: N timesteps -> [N, dim]
-  Var forward(Context& ctx, const std::vector<float>& t) const;
+  // t [N] timesteps -> [N, dim]
+  Var forward(Context& ctx, Var t) const;
 
  private:
   Linear fc1_, fc2_;

@@ -24,6 +24,14 @@ Encoded TddmModel::encode(Context& ctx, const SceneInputs& in) const {
   return e;
 }
 
+Encoded TddmModel::encode_dense(Context& ctx, const SceneVars& in) const {
+  Encoded e;
+  e.tokens = encoder_.forward_dense(ctx, in, e.mask);
+  e.key_mask = e.mask.value();
+  e.route = route_.forward_dense(ctx, in.route_lanes);
+  return e;
+}
+
 TddmModel::Counts TddmModel::counts() const {
   Counts c;
   c.agents = reg_.count("encoder.agent.");

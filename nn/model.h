@@ -23,9 +23,15 @@ class TddmModel {
 
   // Scene tokens with their key mask, and the route vector.
   Encoded encode(Context& ctx, const SceneInputs& in) const;
+  // The same encoding as one graph from the raw tensors (nn/encoder_dense.cpp; the ONNX export).
+  Encoded encode_dense(Context& ctx, const SceneVars& in) const;
   Decoder::Cache precompute(Context& ctx, const Encoded& enc) const { return decoder_.precompute(ctx, enc); }
   DecoderOutput decode(Context& ctx, const Encoded& enc, const Decoder::Cache& cache, Var noisy,
                        const std::vector<float>& t) const {
+    return decoder_.forward(ctx, enc, cache, noisy, t);
+  }
+  // t as a node [B * M * G] (the ONNX export's graph input).
+  DecoderOutput decode(Context& ctx, const Encoded& enc, const Decoder::Cache& cache, Var noisy, Var t) const {
     return decoder_.forward(ctx, enc, cache, noisy, t);
   }
 

@@ -33,9 +33,11 @@ fi
 if [ ! -x .venv/bin/python ]; then
   /usr/bin/python3 -m venv .venv
 fi
-if ! .venv/bin/python -c "import numpy, h5py, matplotlib, sklearn, tqdm" 2>/dev/null; then
+# onnxruntime and onnx: the ONNX export's runner and its parity test (tools/plan_onnx.py,
+# tests/infer/test_onnx.py; docs/deployment.md), small CPU wheels.
+if ! .venv/bin/python -c "import numpy, h5py, matplotlib, sklearn, tqdm, onnxruntime, onnx" 2>/dev/null; then
   echo "setup: installing Python tooling into .venv"
-  .venv/bin/pip install --quiet --disable-pip-version-check numpy h5py matplotlib scikit-learn tqdm
+  .venv/bin/pip install --quiet --disable-pip-version-check numpy h5py matplotlib scikit-learn tqdm onnxruntime onnx
 fi
 if [ "$WITH_TORCH" = 1 ] && ! .venv/bin/python -c "import torch" 2>/dev/null; then
   echo "setup: installing PyTorch into .venv"
