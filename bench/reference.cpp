@@ -52,7 +52,8 @@ std::vector<std::string> reference_argv(const std::string& script) {
   return {python, path.string()};
 }
 
-json run_reference(const std::string& script, const std::vector<std::string>& args, const std::string& what) {
+json run_reference(const std::string& script, const std::vector<std::string>& args, const std::string& what,
+                   const std::string& needs) {
   std::vector<std::string> argv = reference_argv(script);
   const std::string out = unique_temp_file("tddm_" + std::filesystem::path(script).stem().string());
   struct Remove {
@@ -63,12 +64,12 @@ json run_reference(const std::string& script, const std::vector<std::string>& ar
   argv.insert(argv.end(), {"--out", out});
   std::string shown;
   for (const std::string& a : argv) shown += (shown.empty() ? "" : " ") + a;
-  std::fprintf(stderr, "running the PyTorch reference: %s\n", shown.c_str());
-  TDDM_CHECK(spawn_and_wait(argv) == 0, what, ": the PyTorch reference failed (is torch installed? tools/setup.sh --torch)");
+  std::fprintf(stderr, "running the reference: %s\n", shown.c_str());
+  TDDM_CHECK(spawn_and_wait(argv) == 0, what, ": the reference script ", script, " failed (is ", needs, ")");
   try {
     return json::parse(read_text(out));
   } catch (const json::exception& e) {
-    fail(out, ": the PyTorch reference wrote no valid JSON (", e.what(), ")");
+    fail(out, ": the reference script ", script, " wrote no valid JSON (", e.what(), ")");
   }
 }
 

@@ -1,4 +1,4 @@
-// The PyTorch reference scripts (tests/reference/*.py) run beside our figures (bench --torch).
+// The reference scripts (tests/reference/*.py: PyTorch, ONNX Runtime) run beside our figures (bench --torch, --onnx).
 #pragma once
 #include <string>
 #include <vector>
@@ -15,7 +15,9 @@ std::vector<std::string> reference_argv(const std::string& script);
 
 // Runs the script with `args` and "--out FILE" (a fresh file in the temporary directory) as an argv
 // vector, never through a shell, so paths with spaces or `;` are passed as they are; returns FILE's
-// JSON. An error names `what` and says how to install torch when the script fails.
-json run_reference(const std::string& script, const std::vector<std::string>& args, const std::string& what);
+// JSON. An error names `what` and says what to install when the script fails (`needs`: PyTorch by
+// default).
+json run_reference(const std::string& script, const std::vector<std::string>& args, const std::string& what,
+                   const std::string& needs = "torch installed? tools/setup.sh --torch");
 
 }  // namespace tddm::bench

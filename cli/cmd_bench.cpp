@@ -138,15 +138,25 @@ void print_plan(const bench::PlanBench& p, int calls, bool json) {
   for (const auto& r : p.rows)
     if (json)
       std::printf("{\"model\": \"%s\", \"impl\": \"%s\", \"threads\": %d, \"steps\": %d, \"paths\": %d, \"median_ms\": %.3f, "
-                  "\"p99_ms\": %.3f, \"loaded\": %s, \"stalls\": %lld}\n",
+                  "\"p99_ms\": %.3f, \"loaded\": %s, \"stalls\": %lld, \"encoder_ms\": %.3f, \"first_call_ms\": %.3f}\n",
                   p.what.c_str(), r.impl.c_str(), r.threads, p.steps, p.paths, r.median_ms, r.p99_ms,
-                  r.loaded ? "true" : "false", (long long)r.stalls);
+                  r.loaded ? "true" : "false", (long long)r.stalls, r.encoder_ms, r.first_call_ms);
   if (json) return;
   std::printf("planning call of %s: %d solver steps, %d CFG path(s), M = %d anchors, batch 1, %d calls, %s\n", p.what.c_str(),
               p.steps, p.paths, p.anchors, calls, bench::cpu_model().c_str());
-  std::printf("%-32s %7s %10s %10s %8s\n", "implementation", "threads", "median ms", "p99 ms", "stalls");
-  for (const auto& r : p.rows)
-    std::printf("%-32s %7d %10.2f %10.2f %8lld\n", r.impl.c_str(), r.threads, r.median_ms, r.p99_ms, (long long)r.stalls);
+  const bool split = std::any_of(p.rows.begin(), p.rows.end(), [](const auto& r) { return r.encoder_ms >= 0; });
+  std::printf("%-32s %7s %10s %10s %8s", "implementation", "threads", "median ms", "p99 ms", "stalls");
+  if (split) std::printf(" %11s %11s", "encoder ms", "1st call ms");
+  std::printf("\n");
+  for (const auto& r : p.rows) {
+    std::printf("%-32s %7d %10.2f %10.2f %8lld", r.impl.c_str(), r.threads, r.median_ms, r.p99_ms, (long long)r.stalls);
+    if (split && r.encoder_ms >= 0) std::printf(" %11.2f %11.2f", r.encoder_ms, r.first_call_ms);
+    std::printf("\n");
+  }
+  if (!p.onnx_options.empty())
+    std::printf("(onnxruntime through its Python API, time around session.run only; encoder: scene -> tokens (ours: with the\n"
+                " cross-attention keys and values, which the ONNX denoiser computes in every call); options %s)\n",
+                p.onnx_options.c_str());
   if (std::any_of(p.rows.begin(), p.rows.end(), [](const auto& r) { return r.loaded; }))
     std::printf("(one core busy: a forked process spinning beside the calls; stalls: parallel loops that waited for a\n"
                 " worker the OS had descheduled, each followed by 50 ms of loops on the calling thread alone)\n");
@@ -161,6 +171,7 @@ void add_plan(CLI::App& bench_cmd) {
   cmd->add_option("--calls", o.calls, "timed calls per thread count")->capture_default_str();
   cmd->add_flag("--json", json, "one JSON object per line");
   cmd->add_flag("--torch", o.torch, "also time the PyTorch reference running the same algorithm");
+  cmd->add_flag("--onnx", o.onnx, "also time ONNX Runtime on the model's ONNX graphs (tddm export-onnx), with the encoder / denoiser split");
   cmd->add_flag("--load", o.load, "also measure with another process busy on one core");
   cmd->callback([] { print_plan(bench::run_plan_bench(o), o.calls, json); });
 }

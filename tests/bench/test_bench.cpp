@@ -271,7 +271,9 @@ TEST(BenchReference, RunsTheScriptWithAnArgvNeverThroughAShell) {
   EXPECT_EQ(args[2], "--out");
   EXPECT_FALSE(std::filesystem::exists(marker));
   EXPECT_FALSE(std::filesystem::exists(args[3]));  // the result file is removed once read
-  EXPECT_NE(error_of([] { run_reference("fails.py", {}, "bench test"); }).find("bench test: the PyTorch reference failed"),
+  EXPECT_NE(error_of([] { run_reference("fails.py", {}, "bench test"); }).find("bench test: the reference script fails.py failed (is torch"),
+            std::string::npos);
+  EXPECT_NE(error_of([] { run_reference("fails.py", {}, "bench test", "onnxruntime installed?"); }).find("(is onnxruntime installed?)"),
             std::string::npos);
   EXPECT_NE(error_of([] { run_reference("missing.py", {}, "bench test"); }).find("missing.py: no such reference script"),
             std::string::npos);

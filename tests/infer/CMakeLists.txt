@@ -7,3 +7,4 @@ tddm_add_test(test_open_loop SOURCES test_open_loop.cpp LIBS tddm_infer tddm_wor
 tddm_add_test(test_plan_trace SOURCES test_plan_trace.cpp LIBS tddm_infer tddm_world)
 add_test(NAME onnx_export_parity COMMAND ${TDDM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_onnx.py $<TARGET_FILE:tddm>)
 set_tests_properties(onnx_export_parity PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+tddm_add_test(test_onnx_graph SOURCES test_onnx_graph.cpp LIBS tddm_infer)
