@@ -1,5 +1,6 @@
 #include "bench/plan.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <memory>
 
@@ -86,8 +87,9 @@ void onnx_rows(TimedModel& m, const nn::SceneBuffers& scene, const infer::Sample
   }
   std::string threads;
   for (int t : o.threads) threads += (threads.empty() ? "" : ",") + std::to_string(t);
-  const json j = run_reference("bench_onnx_ref.py", {"--model", dir.string(), "--inputs", inputs, "--calls", std::to_string(o.calls),
-                                                     "--threads", threads},
+  std::vector<std::string> args = {"--model", dir.string(), "--inputs", inputs, "--calls", std::to_string(o.calls), "--threads", threads};
+  if (o.profile) args.push_back("--profile");
+  const json j = run_reference("bench_onnx_ref.py", args,
                                "bench plan --onnx", "onnxruntime installed? tools/setup.sh installs it");
   for (const auto& r : j["rows"]) {
     PlanRow row{cat("onnxruntime ", j["onnxruntime"].get<std::string>()), r["threads"].get<int>(), r["median_ms"].get<double>(),
@@ -96,6 +98,9 @@ void onnx_rows(TimedModel& m, const nn::SceneBuffers& scene, const infer::Sample
     out.rows.push_back(row);
   }
   out.onnx_options = j["options"].dump();
+  if (j.contains("profile"))
+    for (const auto& [op, ms] : j["profile"].items()) out.onnx_profile.push_back({op, ms.get<double>()});
+  std::sort(out.onnx_profile.begin(), out.onnx_profile.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
 }
 
 }  // namespace
@@ -164,6 +169,14 @@ PlanBench run_plan_bench(const PlanBenchOptions& o) {
     }
   };
   measure(false);
+  if (o.profile) {  // one thread, the forward time of each op kind per planning call
+    set_num_threads(1);
+    tape.set_profiling(true);
+    for (int i = 0; i < o.calls; ++i) plan_once();
+    tape.set_profiling(false);
+    for (const auto& [op, t] : tape.profile()) out.profile.push_back({op, t.forward_s * 1e3 / o.calls});
+    std::sort(out.profile.begin(), out.profile.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+  }
   if (o.load) {
     const BusyCore busy;
     measure(true);

@@ -16,6 +16,7 @@ struct PlanBenchOptions {
   bool torch = false;
   bool onnx = false;   // also ONNX Runtime on the model's exported graphs (tests/reference/bench_onnx_ref.py)
   bool load = false;   // also every thread count again with another process busy on one core
+  bool profile = false;  // time per op kind, 1 thread (ours; ONNX Runtime's with onnx)
 };
 
 struct PlanRow {
@@ -34,6 +35,8 @@ struct PlanBench {
   int steps = 0, paths = 0, anchors = 0;
   std::vector<PlanRow> rows;
   std::string onnx_options;  // how ONNX Runtime was configured (--onnx)
+  // --profile: ms per planning call by op kind (ours) and by ONNX op type (ONNX Runtime), slowest first.
+  std::vector<std::pair<std::string, double>> profile, onnx_profile;
 };
 
 PlanBench run_plan_bench(const PlanBenchOptions& o);

@@ -153,6 +153,16 @@ void print_plan(const bench::PlanBench& p, int calls, bool json) {
     if (split && r.encoder_ms >= 0) std::printf(" %11.2f %11.2f", r.encoder_ms, r.first_call_ms);
     std::printf("\n");
   }
+  auto print_profile = [](const char* who, const std::vector<std::pair<std::string, double>>& rows) {
+    if (rows.empty()) return;
+    double total = 0;
+    for (const auto& r : rows) total += r.second;
+    std::printf("\n%s, 1 thread: ms per planning call by op (%.2f ms in all)\n", who, total);
+    for (const auto& [op, ms] : rows)
+      if (ms >= 0.005 * total) std::printf("  %-28s %8.3f  %5.1f %%\n", op.c_str(), ms, 100 * ms / total);
+  };
+  print_profile("tddm (ours), forward time attributed to the op recorded next", p.profile);
+  print_profile("onnxruntime, its profiler's node times by op type", p.onnx_profile);
   if (!p.onnx_options.empty())
     std::printf("(onnxruntime through its Python API, time around session.run only; encoder: scene -> tokens (ours: with the\n"
                 " cross-attention keys and values, which the ONNX denoiser computes in every call); options %s)\n",
@@ -173,6 +183,7 @@ void add_plan(CLI::App& bench_cmd) {
   cmd->add_flag("--torch", o.torch, "also time the PyTorch reference running the same algorithm");
   cmd->add_flag("--onnx", o.onnx, "also time ONNX Runtime on the model's ONNX graphs (tddm export-onnx), with the encoder / denoiser split");
   cmd->add_flag("--load", o.load, "also measure with another process busy on one core");
+  cmd->add_flag("--profile", o.profile, "time per op kind at 1 thread (ours, and ONNX Runtime's with --onnx)");
   cmd->callback([] { print_plan(bench::run_plan_bench(o), o.calls, json); });
 }
 

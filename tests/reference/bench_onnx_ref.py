@@ -37,6 +37,38 @@ def pct(v, q):
     return float(np.percentile(np.asarray(v), q))
 
 
+def profile(model, scene, eps, calls, warmup):
+    """ms per planning call by ONNX op type, from ONNX Runtime's own profiler (1 thread)."""
+    planner = plan_onnx.OnnxPlanner(model, 1)
+    so = planner.session_options
+    so.enable_profiling = True
+    so.profile_file_prefix = os.path.join(os.path.dirname(os.path.abspath(model)), "ort_profile")
+    planner.encoder = ort.InferenceSession(os.path.join(model, "encoder.onnx"), so, providers=["CPUExecutionProvider"])
+    planner.denoiser = ort.InferenceSession(os.path.join(model, "denoiser.onnx"), so, providers=["CPUExecutionProvider"])
+    for _ in range(warmup):
+        planner.sample(planner.encode(scene), eps, {})
+    start = {}
+    for name, s in (("encoder", planner.encoder), ("denoiser", planner.denoiser)):
+        start[name] = s.get_profiling_start_time_ns()
+    for _ in range(calls):
+        planner.sample(planner.encode(scene), eps, {})
+    by_op = {}
+    for s in (planner.encoder, planner.denoiser):
+        path = s.end_profiling()
+        with open(path) as f:
+            events = json.load(f)
+        os.remove(path)
+        kernels = [e for e in events if e.get("cat") == "Node" and e.get("name", "").endswith("_kernel_time")]
+        # The last `calls` planning calls' kernels (the warm-up ones come first).
+        per_run = {}
+        for e in kernels:
+            per_run.setdefault(e["args"].get("op_name", "?"), []).append(e["dur"])
+        for op, durs in per_run.items():
+            n = len(durs) * calls // (calls + warmup)  # kernels of the timed calls
+            by_op[op] = by_op.get(op, 0.0) + sum(durs[-n:]) / 1e3 / calls if n else by_op.get(op, 0.0)
+    return by_op
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--model", required=True)
@@ -44,6 +76,7 @@ def main():
     ap.add_argument("--calls", type=int, default=50)
     ap.add_argument("--threads", default="1,2")
     ap.add_argument("--warmup", type=int, default=5)
+    ap.add_argument("--profile", action="store_true", help="also ONNX Runtime's profiler at 1 thread: ms per call by op type")
     ap.add_argument("--out", required=True)
     a = ap.parse_args()
     scene, eps, _, _ = plan_onnx.read_trace(a.inputs)
@@ -66,12 +99,15 @@ def main():
         rows.append({"threads": threads, "median_ms": pct(total, 50), "p99_ms": pct(total, 99),
                      "encoder_ms": pct(encoder, 50), "first_call_ms": pct(first, 50),
                      "later_call_ms": pct(later, 50) if later else 0.0, "host_loop_ms": pct(host, 50)})
+    result = {}
+    if a.profile:
+        result["profile"] = profile(a.model, scene, eps, a.calls, a.warmup)
     so = planner.session_options
     options = {"graph_optimization_level": str(so.graph_optimization_level), "intra_op_num_threads": "per row",
                "inter_op_num_threads": so.inter_op_num_threads, "execution_mode": str(so.execution_mode),
                "providers": ["CPUExecutionProvider"], "warmup_calls": a.warmup}
     with open(a.out, "w") as f:
-        json.dump({"onnxruntime": ort.__version__, "options": options, "rows": rows}, f)
+        json.dump(dict(result, onnxruntime=ort.__version__, options=options, rows=rows), f)
 
 
 if __name__ == "__main__":
