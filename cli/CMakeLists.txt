@@ -15,3 +15,4 @@ add_executable(tddm
 )
 target_link_libraries(tddm PRIVATE tddm_bench tddm_sweep tddm_infer tddm_train tddm_world tddm_sim tddm_nn tddm_autograd tddm_data tddm_dist tddm_util CLI11::CLI11)
 set_target_properties(tddm PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+install(TARGETS tddm RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -7,7 +7,7 @@ function(tddm_add_test name)
   gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
 endfunction()
 
-foreach(area util autograd nn data sim world train infer sweep bench tools)
+foreach(area util autograd nn data sim world train infer sweep bench tools capi python)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()

@@ -16,7 +16,7 @@ for arg in "$@"; do
 done
 
 PACKAGES=(build-essential cmake pkg-config libeigen3-dev libhdf5-dev nlohmann-json3-dev libcli11-dev libopenmpi-dev openmpi-bin
-          libgtest-dev googletest python3 python3-venv python3-pip
+          libgtest-dev googletest python3 python3-venv python3-pip python3-dev
           libopenblas-pthread-dev  # GEMMs (CMakeLists.txt: TDDM_OPENBLAS)
           clang libomp-dev libclang-rt-14-dev)  # clang: the sanitizer and fuzzer build (tools/test.sh, tools/fuzz.sh)
 missing=()
@@ -34,10 +34,11 @@ if [ ! -x .venv/bin/python ]; then
   /usr/bin/python3 -m venv .venv
 fi
 # onnxruntime and onnx: the ONNX export's runner and its parity test (tools/plan_onnx.py,
-# tests/infer/test_onnx.py; docs/deployment.md), small CPU wheels.
-if ! .venv/bin/python -c "import numpy, h5py, matplotlib, sklearn, tqdm, onnxruntime, onnx" 2>/dev/null; then
+# tests/infer/test_onnx.py; docs/deployment.md), small CPU wheels. pybind11 and pytest: the Python
+# module built in this tree (python/) and its tests (tests/python).
+if ! .venv/bin/python -c "import numpy, h5py, matplotlib, sklearn, tqdm, onnxruntime, onnx, pybind11, pytest" 2>/dev/null; then
   echo "setup: installing Python tooling into .venv"
-  .venv/bin/pip install --quiet --disable-pip-version-check numpy h5py matplotlib scikit-learn tqdm onnxruntime onnx
+  .venv/bin/pip install --quiet --disable-pip-version-check numpy h5py matplotlib scikit-learn tqdm onnxruntime onnx pybind11 pytest
 fi
 if [ "$WITH_TORCH" = 1 ] && ! .venv/bin/python -c "import torch" 2>/dev/null; then
   echo "setup: installing PyTorch into .venv"

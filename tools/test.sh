@@ -50,7 +50,7 @@ if [ "$SANITIZE" = 1 ]; then
   SANITIZE_SKIP='^(mpi_.*|pytorch_roundtrip|ParallelForOrdered\.ReportsTheLowestFailingIndexWhateverTheThreads|ShippedModels\.EveryFolderLoadsAndPlansItsCheckSceneAsCommitted|H5Chunks\.ADamagedAttributeHeaderIsRefusedNotParsed)$'
   stage "sanitizer build (clang, ASan + UBSan)"
   if [ ! -f build-san/CMakeCache.txt ]; then
-    CC=clang CXX=clang++ cmake -S . -B build-san -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTDDM_SANITIZE=ON -DTDDM_FUZZ=ON \
+    CC=clang CXX=clang++ cmake -S . -B build-san -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTDDM_SANITIZE=ON -DTDDM_FUZZ=ON -DTDDM_PYTHON_MODULE=OFF \
       > build-san.configure.log 2>&1 || { cat build-san.configure.log; exit 1; }
   fi
   cmake --build build-san -j"$(nproc)" > build-san.log 2>&1 || { tail -40 build-san.log; exit 1; }
