@@ -37,6 +37,9 @@ void encoder_trace(const OnnxSource& f, int64_t batch, TracedRun& r) {
   nn::Context ctx{*r.tape, f.model.params()};
   const nn::SceneVars v = nn::scene_vars(*r.tape, r.scene.view());
   const nn::Encoded enc = f.model.encode_dense(ctx, v);
+  // The cross-attention keys and values of every decoder block, as the engine caches them per
+  // planning call (Decoder::precompute): the denoiser reads them instead of recomputing them.
+  const nn::Decoder::Cache cache = f.model.precompute(ctx, enc);
   r.trace.tape = r.tape.get();
   r.trace.inputs = {{"neighbor_agents_past", v.neighbor_agents_past.id()}, {"static_objects", v.static_objects.id()},
                     {"lanes", v.lanes.id()},
@@ -45,6 +48,10 @@ void encoder_trace(const OnnxSource& f, int64_t batch, TracedRun& r) {
                     {"route_lanes", v.route_lanes.id()}};
   if (f.model.config().encoder.ego_state_token) r.trace.inputs.push_back({"ego_current_state", v.ego_current_state.id()});
   r.trace.outputs = {{"tokens", enc.tokens.id()}, {"key_mask", enc.mask.id()}, {"route", enc.route.id()}};
+  for (size_t i = 0; i < cache.kv.size(); ++i) {
+    r.trace.outputs.push_back({cat("cross_k_", i), cache.kv[i].k.id()});
+    r.trace.outputs.push_back({cat("cross_v_", i), cache.kv[i].v.id()});
+  }
   r.trace.symbol_values = {batch};
 }
 
@@ -58,20 +65,27 @@ void denoiser_trace(const OnnxSource& f, int64_t B, int64_t M, TracedRun& r) {
     r.buffers.emplace_back(size_t(s.numel()), v);
     return tape.constant(ag::Tensor<float>(r.buffers.back().data(), s));
   };
-  r.buffers.reserve(5);
+  r.buffers.reserve(size_t(4 + 2 * c.decoder.depth));
   nn::Encoded enc;
-  enc.tokens = input(ag::Shape{B, T, D}, 0.1f);
   enc.mask = input(ag::Shape{B, T}, 1.0f);
   enc.key_mask = enc.mask.value();
   enc.route = input(ag::Shape{B, D}, 0.1f);
+  nn::Decoder::Cache cache;
+  for (int i = 0; i < c.decoder.depth; ++i) cache.kv.push_back({input(ag::Shape{B, T, D}, 0.1f), input(ag::Shape{B, T, D}, -0.1f)});
+  enc.tokens = cache.kv[0].k;  // the decoder reads only the batch size from the tokens
   const nn::Var x_t = input(ag::Shape{B, M, c.future, 4}, 0.0f), t = input(ag::Shape{B, M, G}, 0.5f);
-  const nn::Decoder::Cache cache = f.model.precompute(ctx, enc);
   const nn::DecoderOutput out = f.model.decode(ctx, enc, cache, x_t, ag::reshape(t, ag::Shape{B * M * G}));
   // The data estimate without each segment's overlap point, as the sampler reads it (infer/sampler.cpp).
   const nn::Var seg = ag::reshape(out.traj, ag::Shape{B, M, N, L + 1, 4});
   const nn::Var x0 = ag::reshape(ag::slice(seg, 3, 1, L), ag::Shape{B, M, N * L, 4});
   r.trace.tape = &tape;
-  r.trace.inputs = {{"tokens", enc.tokens.id()}, {"key_mask", enc.mask.id()}, {"route", enc.route.id()}, {"x_t", x_t.id()}, {"t", t.id()}};
+  r.trace.inputs = {{"key_mask", enc.mask.id()}, {"route", enc.route.id()}};
+  for (size_t i = 0; i < cache.kv.size(); ++i) {
+    r.trace.inputs.push_back({cat("cross_k_", i), cache.kv[i].k.id()});
+    r.trace.inputs.push_back({cat("cross_v_", i), cache.kv[i].v.id()});
+  }
+  r.trace.inputs.push_back({"x_t", x_t.id()});
+  r.trace.inputs.push_back({"t", t.id()});
   r.trace.outputs = {{"x0", x0.id()}, {"logits", out.logits.id()}};
   r.trace.symbol_values = {B, M};
 }

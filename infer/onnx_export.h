@@ -1,7 +1,8 @@
 // `tddm export-onnx`: a model folder's two deployment graphs, traced from the engine's own forward
 // (infer/onnx_graph.h), beside the safetensors (docs/deployment.md):
-//   encoder.onnx   scene tensors [B, slots, ...] -> tokens [B, T, D], key_mask [B, T], route [B, D]
-//   denoiser.onnx  one decoder call: tokens, key_mask, route, x_t [B, M, 80, 4], t [B, M, G]
+//   encoder.onnx   scene tensors [B, slots, ...] -> tokens [B, T, D], key_mask [B, T], route [B, D],
+//                  cross_k_i, cross_v_i [B, T, D] (decoder block i's cross-attention keys and values)
+//   denoiser.onnx  one decoder call: key_mask, route, cross_k_i, cross_v_i, x_t [B, M, 80, 4], t [B, M, G]
 //                  -> x0 [B, M, 80, 4] (the data estimate, overlap points dropped), logits [B, M]
 //   onnx.json      inputs and outputs, sampler settings, the noise schedule, normalized anchors and
 //                  the trajectory normalization: what a host loop needs besides the two graphs.

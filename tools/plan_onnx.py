@@ -73,6 +73,8 @@ class OnnxPlanner:
         self.encoder = ort.InferenceSession(os.path.join(model_dir, self.meta["encoder"]["file"]), so, providers=providers)
         self.denoiser = ort.InferenceSession(os.path.join(model_dir, self.meta["denoiser"]["file"]), so, providers=providers)
         self.encoder_inputs = [i["name"] for i in self.meta["encoder"]["inputs"]]
+        self.encoder_outputs = [o["name"] for o in self.meta["encoder"]["outputs"]]
+        self.denoiser_inputs = [i["name"] for i in self.meta["denoiser"]["inputs"] if i["name"] not in ("x_t", "t")]
         m = self.meta["model"]
         self.G, self.N, self.M, self.T = m["groups"], m["segments"], m["anchors"], m["future"]
         self.anchors = np.asarray(self.meta["anchors_normalized"], dtype=np.float32).reshape(self.M, self.T, 4)
@@ -80,11 +82,12 @@ class OnnxPlanner:
         self.vp = VP(sc["beta_min"], sc["beta_max"])
 
     def encode(self, scene):
-        return self.encoder.run(None, {k: scene[k] for k in self.encoder_inputs})
+        """-> {output name: array}: tokens, key_mask, route and each block's cross-attention keys and values."""
+        return dict(zip(self.encoder_outputs, self.encoder.run(None, {k: scene[k] for k in self.encoder_inputs})))
 
     def denoise(self, enc, x, t):
-        tokens, mask, route = enc
-        return self.denoiser.run(None, {"tokens": tokens, "key_mask": mask, "route": route, "x_t": x, "t": t})
+        """One decoder call on the encoder's outputs -> (x0 [B, rows, 80, 4], logits [B, rows])."""
+        return self.denoiser.run(None, dict({k: enc[k] for k in self.denoiser_inputs}, x_t=x, t=t))
 
     def paths(self, o):
         return 2 if o["asymmetric_cfg"] and self.G >= 2 and self.G % 2 == 0 else 1

@@ -81,7 +81,7 @@ def check_dynamic_axes(planner, scenes_trace):
     scene, _, _, _ = plan_onnx.read_trace(scenes_trace)
     one = planner.encode(scene)
     three = planner.encode({k: np.concatenate([v] * 3, 0) for k, v in scene.items()})
-    d_enc = max(float(np.abs(a[1:2] - b).max()) for a, b in zip(three, one))
+    d_enc = max(float(np.abs(three[k][1:2] - one[k]).max()) for k in one)
     rng = np.random.default_rng(0)
     x = rng.standard_normal((1, 7, 80, 4)).astype(np.float32)
     t = np.full((1, 7, planner.G), 0.5, dtype=np.float32)
