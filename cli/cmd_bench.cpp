@@ -164,8 +164,9 @@ void print_plan(const bench::PlanBench& p, int calls, bool json) {
   print_profile("tddm (ours), forward time attributed to the op recorded next", p.profile);
   print_profile("onnxruntime, its profiler's node times by op type", p.onnx_profile);
   if (!p.onnx_options.empty())
-    std::printf("(onnxruntime through its Python API, time around session.run only; encoder: scene -> tokens (ours: with the\n"
-                " cross-attention keys and values, which the ONNX denoiser computes in every call); options %s)\n",
+    std::printf("(onnxruntime through its Python API, time around session.run only; encoder: scene -> tokens and the\n"
+                " decoder's cross-attention keys and values, for both; 1st call: the denoiser on every anchor of both paths;\n"
+                " options %s)\n",
                 p.onnx_options.c_str());
   if (std::any_of(p.rows.begin(), p.rows.end(), [](const auto& r) { return r.loaded; }))
     std::printf("(one core busy: a forked process spinning beside the calls; stalls: parallel loops that waited for a\n"
