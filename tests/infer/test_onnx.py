@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""ONNX export (issue 17): for the small and the paper config and every switch preset id1..id6, a
+"""ONNX export (issue 17): for the small and the paper config, every switch preset id1..id6 and the
+decoder's other structures (sequence layout, cross-anchor attention, four groups with the ego token), a
 model trained a few steps by the CLI is exported with `tddm export --onnx`; the graphs must pass
 onnx.checker (when onnx is installed), load in ONNX Runtime, and reproduce the engine on the same
 inputs and noise: each first decoder call's data estimate and logits within 1e-4 of their scale, every planned
@@ -22,8 +23,13 @@ sys.path.insert(0, os.path.join(ROOT, "tools"))
 import plan_onnx  # noqa: E402
 
 TOL_M = 1e-4
-PRESETS = [("small", "configs/train/small.json"), ("paper", "configs/train/paper.json")] + [
-    ("id%d" % i, "configs/ablation/id%d.json" % i) for i in range(1, 7)]
+PRESETS = [("small", "configs/train/small.json", []), ("paper", "configs/train/paper.json", [])] + [
+    ("id%d" % i, "configs/ablation/id%d.json" % i, []) for i in range(1, 7)] + [
+    # The decoder's other structures: per-group modulation rows, attention across anchors, more groups.
+    ("sequence layout", "configs/train/small.json", ["model.decoder.layout=sequence"]),
+    ("cross-anchor attention", "configs/train/small.json", ["model.decoder.cross_anchor_attention=true"]),
+    ("4 groups, ego token", "configs/train/small.json", ["model.decoder.groups=4", "model.decoder.segments=8",
+                                                        "model.encoder.ego_state_token=true"])]
 # Sampler variants beside the defaults, run on the small model (inference.KEY=value).
 VARIANTS = [["inference.fuse_every_step=true"], ["inference.final=state", "inference.far_term=anchor"],
             ["inference.shared_anchor=true", "inference.steps=3"], ["inference.far_term=anchor"]]
@@ -101,14 +107,14 @@ def main():
         import onnx
     except ImportError:
         onnx = None
-    for name, config in PRESETS:
+    for name, config, extra in PRESETS:
         run_dir, model = os.path.join(tmp, name, "run"), os.path.join(tmp, name, "model")
         # A few steps at a high rate and without EMA, so that the zero-initialized adaLN and output
         # layers have moved and the anchors' scores differ.
         run(tddm, "train", "--config", config, "--out", run_dir, "steps=4", "batch_size=4", 'data.train=["%s"]' % scenes,
             "data.val=[]", "data.generate.val_scenarios=0", "log.val_every=4", "log.every=4", "data.val_samples=8",
             "log.progress=false", "optimizer.ema_decay=0", "optimizer.lr=0.01", "optimizer.warmup_steps=0",
-            "shards=1", "data.workers=1")
+            "shards=1", "data.workers=1", *extra)
         run(tddm, "export", "--run", run_dir, "--out", model, "--onnx")
         if onnx is not None:
             for g in ("encoder.onnx", "denoiser.onnx"):
