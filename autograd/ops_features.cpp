@@ -3,6 +3,7 @@
 // backward; they exist as ops so that the whole forward, feature building included, is one graph on
 // the tape (the dense encoder path, and the ONNX export that reads it: infer/onnx_graph.cpp).
 #include <cmath>
+#include <vector>
 
 #include "autograd/ops.h"
 
@@ -61,10 +62,12 @@ Var<T> timestep_embedding(Var<T> t, int dim, double max_period, double time_scal
   TDDM_CHECK(t.ndim() == 1, "timestep_embedding: t must be [N], got ", t.shape().str());
   const int64_t N = t.dim(0), half = dim / 2;
   Tensor<T> out = tape.alloc_zeroed(Shape{N, dim});
+  std::vector<double> f(static_cast<size_t>(half));  // the frequencies, once per call (not per timestep)
+  for (int64_t i = 0; i < half; ++i) f[size_t(i)] = std::exp(-std::log(max_period) * double(i) / double(half));
   for (int64_t n = 0; n < N; ++n) {
     const T s = T(double(t.value()[n]) * time_scale);
     for (int64_t i = 0; i < half; ++i) {
-      const double arg = double(s) * std::exp(-std::log(max_period) * double(i) / double(half));
+      const double arg = double(s) * f[size_t(i)];
       out[n * dim + i] = T(std::cos(arg));
       out[n * dim + half + i] = T(std::sin(arg));
     }
