@@ -67,7 +67,8 @@ data::SceneSample scene_from_dict(const py::dict& d, py::ssize_t row = -1) {
                  "' is not a batch of ", n, "-value samples with row ", row);
       src += size_t(row) * n;
     } else {
-      TDDM_CHECK(size_t(a.size()) == n, "scene: key '", key, "' has ", a.size(), " values, ", n, " expected");
+      TDDM_CHECK(size_t(a.size()) == n, "scene: key '", key, "' has ", a.size(), " values, ", n, " expected",
+                 size_t(a.size()) > n && size_t(a.size()) % n == 0 ? " (a batch of samples: Planner.plan_batch)" : "");
     }
     for (size_t i = 0; i < n; ++i) TDDM_CHECK(std::isfinite(src[i]), "scene: key '", key, "' value ", i, " is not finite");
     if (k->is_bool) {

@@ -117,6 +117,9 @@ def test_bad_input_raises_with_the_clis_message(world):
     bad["lanes"][0, 0, 0] = np.nan
     with pytest.raises(tddm.Error, match="'lanes' value 0 is not finite"):
         planner.plan(bad)
+    batch = {k: np.stack([scene[k]] * 2) for k, _ in tddm.scene_keys()}
+    with pytest.raises(tddm.Error, match="Planner.plan_batch"):
+        planner.plan(batch)
     with pytest.raises(tddm.Error, match="out of range"):
         tddm.open_scenes(world["scenes"])[10 ** 6]
     with pytest.raises(tddm.Error, match="unknown planner"):
