@@ -68,6 +68,9 @@ class OnnxPlanner:
         so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
         so.intra_op_num_threads = threads
         so.inter_op_num_threads = 1
+        # Two sessions, each with its own pool: spinning workers of the idle one would take the cores
+        # from the running one (2x slower at 2 threads on 2 cores), so the workers sleep between runs.
+        so.add_session_config_entry("session.intra_op.allow_spinning", "0")
         self.session_options = so
         providers = ["CPUExecutionProvider"]
         self.encoder = ort.InferenceSession(os.path.join(model_dir, self.meta["encoder"]["file"]), so, providers=providers)

@@ -105,7 +105,8 @@ def main():
     so = planner.session_options
     options = {"graph_optimization_level": str(so.graph_optimization_level), "intra_op_num_threads": "per row",
                "inter_op_num_threads": so.inter_op_num_threads, "execution_mode": str(so.execution_mode),
-               "providers": ["CPUExecutionProvider"], "warmup_calls": a.warmup}
+               "providers": ["CPUExecutionProvider"], "warmup_calls": a.warmup,
+               "session.intra_op.allow_spinning": so.get_session_config_entry("session.intra_op.allow_spinning")}
     with open(a.out, "w") as f:
         json.dump(dict(result, onnxruntime=ort.__version__, options=options, rows=rows), f)
 
