@@ -23,37 +23,12 @@ import h5py
 import numpy as np
 import onnxruntime as ort
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from vp_schedule import VP, logsnr_grid  # noqa: E402
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCENE_KEYS = ["neighbor_agents_past", "static_objects", "lanes", "lanes_speed_limit", "lanes_has_speed_limit",
               "route_lanes", "ego_current_state"]
-
-
-class VP:  # nn/diffusion.h
-    def __init__(self, beta_min, beta_max):
-        self.b0, self.b1 = beta_min, beta_max
-
-    def log_alpha(self, t):
-        return -t * t * (self.b1 - self.b0) / 4.0 - self.b0 * t / 2.0
-
-    def alpha(self, t):
-        return math.exp(self.log_alpha(t))
-
-    def sigma(self, t):
-        return math.sqrt(max(0.0, 1.0 - math.exp(2.0 * self.log_alpha(t))))
-
-    def lam(self, t):
-        return self.log_alpha(t) - math.log(self.sigma(t))
-
-    def t_of_lambda(self, lam):
-        lm = math.log1p(math.exp(-2.0 * lam))
-        return 2.0 * lm / (self.b0 + math.sqrt(self.b0 ** 2 + 2.0 * (self.b1 - self.b0) * lm))
-
-
-def logsnr_grid(vp, t_max, t_min, steps):
-    l0, l1 = vp.lam(t_max), vp.lam(t_min)
-    g = [vp.t_of_lambda(l0 + (l1 - l0) * i / steps) for i in range(steps + 1)]
-    g[0], g[-1] = t_max, t_min
-    return g
 
 
 def f32(x):

@@ -5,36 +5,14 @@ pruning after every call with the history gathered to the kept anchor, asymmetri
 both paths in one batched forward, one fusion of the final trajectories.
 """
 import math
+import os
+import sys
 
 import numpy as np
 import torch
 
-
-class VP:
-    b0, b1 = 0.1, 20.0
-
-    def log_alpha(self, t):
-        return -t * t * (self.b1 - self.b0) / 4.0 - self.b0 * t / 2.0
-
-    def alpha(self, t):
-        return math.exp(self.log_alpha(t))
-
-    def sigma(self, t):
-        return math.sqrt(max(0.0, 1.0 - math.exp(2.0 * self.log_alpha(t))))
-
-    def lam(self, t):
-        return self.log_alpha(t) - math.log(self.sigma(t))
-
-    def t_of_lambda(self, lam):
-        lm = math.log1p(math.exp(-2.0 * lam))
-        return 2.0 * lm / (self.b0 + math.sqrt(self.b0 ** 2 + 2.0 * (self.b1 - self.b0) * lm))
-
-
-def logsnr_grid(vp, t_max, t_min, steps):
-    l0, l1 = vp.lam(t_max), vp.lam(t_min)
-    g = [vp.t_of_lambda(l0 + (l1 - l0) * i / steps) for i in range(steps + 1)]
-    g[0], g[-1] = t_max, t_min
-    return g
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "tools"))
+from vp_schedule import VP, logsnr_grid  # noqa: E402,F401
 
 
 DEFAULTS = {"steps": 2, "order": 2, "t_max": 1.0, "t_min": 1e-3, "t_far": 1e-3, "cfg_scale": 1.25,
