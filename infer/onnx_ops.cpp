@@ -13,7 +13,7 @@ int64_t last(const ag::Shape& s) { return s[s.ndim() - 1]; }
 
 // A constant vector [n] of one value (LayerNorm's scale and bias where the engine has none).
 std::string Translator::filled(int64_t n, float v) {
-  const std::string name = (v == 1.0f ? "ones_" : v == 0.0f ? "zeros_" : "fill_") + std::to_string(n);
+  const std::string name = (v == 1.0f ? "ones_" : v == 0.0f ? "zeros_" : "fill_" + std::to_string(v) + "_") + std::to_string(n);
   if (initialized_.insert(name).second) {
     const std::vector<float> values(size_t(n), v);
     g_.initializers.push_back(float_tensor(name, {n}, values.data()));
