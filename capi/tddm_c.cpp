@@ -2,8 +2,6 @@
 // and turns it into a status and the thread's last error message.
 #include "tddm/tddm.h"
 
-#include <cmath>
-#include <cstring>
 #include <memory>
 #include <new>
 #include <string>
@@ -53,14 +51,6 @@ tddm_status null_argument(const char* fn, const char* what) {
   return TDDM_INVALID_ARGUMENT;
 }
 
-const tddm::data::SceneKey& scene_key(const char* key, size_t count) {
-  TDDM_CHECK(key != nullptr, "scene: key is NULL");
-  const tddm::data::SceneKey* k = tddm::data::find_scene_key(key);
-  TDDM_CHECK(k != nullptr, "scene: unknown key '", key, "' (docs/scene-tensors.md)");
-  TDDM_CHECK(count == tddm::data::elements(*k), "scene: key '", key, "' has ", tddm::data::elements(*k), " values, got ", count);
-  return *k;
-}
-
 }  // namespace
 
 extern "C" {
@@ -90,14 +80,8 @@ tddm_status tddm_scene_set(tddm_scene* scene, const char* key, const float* valu
   if (!scene) return null_argument("tddm_scene_set", "scene");
   if (!values) return null_argument("tddm_scene_set", "values");
   return guarded([&] {
-    const tddm::data::SceneKey& k = scene_key(key, count);
-    for (size_t i = 0; i < count; ++i) TDDM_CHECK(std::isfinite(values[i]), "scene: key '", key, "' value ", i, " is not finite");
-    if (k.is_bool) {
-      auto& dst = scene->sample.*k.sample_bools;
-      for (size_t i = 0; i < count; ++i) dst[i] = values[i] != 0.0f ? 1 : 0;
-    } else {
-      std::memcpy((scene->sample.*k.sample_floats).data(), values, sizeof(float) * count);
-    }
+    TDDM_CHECK(key != nullptr, "scene: key is NULL");
+    scene->sample.set_values(key, values, count);
   });
 }
 
@@ -105,13 +89,8 @@ tddm_status tddm_scene_get(const tddm_scene* scene, const char* key, float* valu
   if (!scene) return null_argument("tddm_scene_get", "scene");
   if (!values) return null_argument("tddm_scene_get", "values");
   return guarded([&] {
-    const tddm::data::SceneKey& k = scene_key(key, count);
-    if (k.is_bool) {
-      const auto& src = scene->sample.*k.sample_bools;
-      for (size_t i = 0; i < count; ++i) values[i] = float(src[i]);
-    } else {
-      std::memcpy(values, (scene->sample.*k.sample_floats).data(), sizeof(float) * count);
-    }
+    TDDM_CHECK(key != nullptr, "scene: key is NULL");
+    scene->sample.get_values(key, values, count);
   });
 }
 

@@ -1,9 +1,13 @@
 #include "data/scene.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <nlohmann/json.hpp>
 
 #include "data/loader.h"
 #include "data/scene_dataset.h"
+#include "util/error.h"
 
 namespace tddm::data {
 
@@ -67,6 +71,40 @@ std::vector<uint8_t>* SceneSample::bools(const std::string& key) {
 const std::vector<uint8_t>* SceneSample::bools(const std::string& key) const {
   const SceneKey* k = find_scene_key(key);
   return k && k->sample_bools ? &(this->*(k->sample_bools)) : nullptr;
+}
+
+namespace {
+const SceneKey& checked_key(const std::string& key, size_t count) {
+  const SceneKey* k = find_scene_key(key);
+  TDDM_CHECK(k != nullptr, "scene: unknown key '", key, "' (docs/scene-tensors.md)");
+  TDDM_CHECK(count == elements(*k), "scene: key '", key, "' has ", elements(*k), " values, got ", count);
+  return *k;
+}
+}  // namespace
+
+void SceneSample::set_values(const std::string& key, const float* values, size_t count) {
+  const SceneKey& k = checked_key(key, count);
+  for (size_t i = 0; i < count; ++i) TDDM_CHECK(std::isfinite(values[i]), "scene: key '", key, "' value ", i, " is not finite");
+  if (k.is_bool) {
+    std::vector<uint8_t>& dst = this->*k.sample_bools;
+    dst.resize(count);
+    for (size_t i = 0; i < count; ++i) dst[i] = values[i] != 0.0f ? 1 : 0;
+  } else {
+    (this->*k.sample_floats).assign(values, values + count);
+  }
+}
+
+void SceneSample::get_values(const std::string& key, float* values, size_t count) const {
+  const SceneKey& k = checked_key(key, count);
+  if (k.is_bool) {
+    const std::vector<uint8_t>& src = this->*k.sample_bools;
+    TDDM_CHECK(src.size() == count, "scene: key '", key, "' is not allocated");
+    for (size_t i = 0; i < count; ++i) values[i] = float(src[i]);
+  } else {
+    const std::vector<float>& src = this->*k.sample_floats;
+    TDDM_CHECK(src.size() == count, "scene: key '", key, "' is not allocated");
+    std::copy(src.begin(), src.end(), values);
+  }
 }
 
 }  // namespace tddm::data

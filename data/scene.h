@@ -70,6 +70,12 @@ struct SceneSample {
   const std::vector<float>* floats(const std::string& key) const;
   std::vector<uint8_t>* bools(const std::string& key);
   const std::vector<uint8_t>* bools(const std::string& key) const;
+
+  // The tensor `key` from `count` floats in file order (a bool key stores value != 0). Throws, naming
+  // the key, on an unknown key, a count other than the key's size or a value that is not finite.
+  void set_values(const std::string& key, const float* values, size_t count);
+  // The tensor `key` as `count` floats (bool keys as 0 / 1); the same checks but finiteness.
+  void get_values(const std::string& key, float* values, size_t count) const;
 };
 
 }  // namespace tddm::data

@@ -70,13 +70,7 @@ data::SceneSample scene_from_dict(const py::dict& d, py::ssize_t row = -1) {
       TDDM_CHECK(size_t(a.size()) == n, "scene: key '", key, "' has ", a.size(), " values, ", n, " expected",
                  size_t(a.size()) > n && size_t(a.size()) % n == 0 ? " (a batch of samples: Planner.plan_batch)" : "");
     }
-    for (size_t i = 0; i < n; ++i) TDDM_CHECK(std::isfinite(src[i]), "scene: key '", key, "' value ", i, " is not finite");
-    if (k->is_bool) {
-      auto& dst = s.*k->sample_bools;
-      for (size_t i = 0; i < n; ++i) dst[i] = src[i] != 0.0f ? 1 : 0;
-    } else {
-      std::memcpy((s.*k->sample_floats).data(), src, sizeof(float) * n);
-    }
+    s.set_values(key, src, n);
   }
   return s;
 }

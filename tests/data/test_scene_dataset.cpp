@@ -239,6 +239,36 @@ TEST(SceneSchema, NamesMapToTheirMembersAndTheCommittedFileIsCurrent) {
   EXPECT_EQ(committed, tddm::data::scene_schema_json()) << "regenerate it: tddm schema --out data/scene_schema.json";
 }
 
+
+// set_values / get_values: what the C API and the Python module fill scenes through.
+TEST(SceneSample, ValuesByKeyRoundTripAndBadInputNamesTheKey) {
+  SceneSample s = SceneSample::zeros();
+  std::vector<float> flags(elements(*find_scene_key("lanes_has_speed_limit")), 0.0f);
+  flags[3] = 2.5f;  // any non-zero value is true
+  s.set_values("lanes_has_speed_limit", flags.data(), flags.size());
+  EXPECT_EQ(s.lanes_has_speed_limit[3], 1);
+  EXPECT_EQ(s.lanes_has_speed_limit[2], 0);
+  std::vector<float> back(flags.size(), -1.0f);
+  s.get_values("lanes_has_speed_limit", back.data(), back.size());
+  EXPECT_EQ(back[3], 1.0f);
+  EXPECT_EQ(back[0], 0.0f);
+
+  std::vector<float> ego(kEgoCols);
+  for (int i = 0; i < kEgoCols; ++i) ego[size_t(i)] = 0.5f * float(i);
+  s.set_values("ego_current_state", ego.data(), ego.size());
+  EXPECT_EQ(s.ego_current_state, ego);
+
+  EXPECT_NE(error_of([&] { s.set_values("lane", ego.data(), ego.size()); }).find("unknown key 'lane'"), std::string::npos);
+  EXPECT_NE(error_of([&] { s.set_values("ego_current_state", ego.data(), 9); }).find("has 10 values, got 9"),
+            std::string::npos);
+  ego[4] = std::nanf("");
+  EXPECT_NE(error_of([&] { s.set_values("ego_current_state", ego.data(), ego.size()); }).find("value 4 is not finite"),
+            std::string::npos);
+  EXPECT_EQ(s.ego_current_state[4], 2.0f) << "a refused write leaves the tensor as it was";
+  SceneSample empty;
+  EXPECT_NE(error_of([&] { empty.get_values("lanes", back.data(), elements(*find_scene_key("lanes"))); }).find("not allocated"),
+            std::string::npos);
+}
 // tddm scenes' pipeline: every sampled frame of every scenario, in file order, the same samples
 // as featurizing one at a time, whatever the thread count.
 TEST(ScenesFromScenarios, WritesEverySampledFrameInOrderForAnyThreadCount) {
