@@ -5,7 +5,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
-#include <unordered_map>
+#include <vector>
 
 #include "data/scenario.h"
 
@@ -20,6 +20,12 @@ struct LaneSet {
   bool empty() const { return n == 0; }
 };
 
+// Both answers about one point.
+struct PointFacts {
+  LaneSet lanes;
+  double outside = 0;  // m outside the drivable area
+};
+
 class MapQuery {
  public:
   explicit MapQuery(const data::Map& map) : map_(&map) {}
@@ -27,6 +33,7 @@ class MapQuery {
   const data::Map& map() const { return *map_; }
   virtual LaneSet lanes_containing(data::Vec2 p) const;
   virtual double outside_drivable(data::Vec2 p) const { return map_->distance_outside_drivable(p); }
+  virtual PointFacts facts(data::Vec2 p) const { return {lanes_containing(p), outside_drivable(p)}; }
 
  private:
   const data::Map* map_;
@@ -37,16 +44,22 @@ class LatticeMapQuery : public MapQuery {
   explicit LatticeMapQuery(const data::Map& map, double cell = 0.1) : MapQuery(map), cell_(cell) {}
   LaneSet lanes_containing(data::Vec2 p) const override { return lookup(p).lanes; }
   double outside_drivable(data::Vec2 p) const override { return lookup(p).outside; }
-  size_t size() const { return memo_.size(); }
+  PointFacts facts(data::Vec2 p) const override { return lookup(p); }
+  size_t size() const { return used_; }
 
  private:
-  struct Cell {
-    LaneSet lanes;
-    double outside = 0;
+  // The memo: open addressing with linear probing over a power-of-two table, kept at most half full
+  // (a node-based map spent more time hashing and chasing pointers than the misses cost).
+  struct Slot {
+    int64_t key = 0;
+    bool used = false;
+    PointFacts facts;
   };
-  const Cell& lookup(data::Vec2 p) const;
+  PointFacts lookup(data::Vec2 p) const;
+  void grow() const;
   double cell_;
-  mutable std::unordered_map<int64_t, Cell> memo_;
+  mutable std::vector<Slot> slots_;
+  mutable size_t used_ = 0;
 };
 
 }  // namespace tddm::sim

@@ -24,14 +24,10 @@ bool connected_or_same(const Map& map, int a, int b) {
 }
 
 // True if some lane holding the centre, together with the lanes connected to it, holds every corner.
-bool inside_one_lane(const MapQuery& q, Vec2 center, const std::vector<Vec2>& corners) {
-  const Map& map = q.map();
-  std::array<LaneSet, 4> corner_lanes;
-  for (size_t i = 0; i < 4; ++i) {
-    corner_lanes[i] = q.lanes_containing(corners[i]);
-    if (corner_lanes[i].empty()) return false;
-  }
-  for (int lane : q.lanes_containing(center)) {
+bool inside_one_lane(const Map& map, const LaneSet& center_lanes, const std::array<LaneSet, 4>& corner_lanes) {
+  for (const LaneSet& lanes : corner_lanes)
+    if (lanes.empty()) return false;
+  for (int lane : center_lanes) {
     bool all = true;
     for (const auto& lanes : corner_lanes) {
       bool any = false;
@@ -54,9 +50,16 @@ EgoMapInfo ego_map_info(const MapQuery& q, const data::EgoState& ego, const data
   EgoMapInfo info;
   const data::Box box = data::ego_box(ego, g);
   const std::vector<Vec2> corners = box.corners();
-  for (Vec2 c : corners) info.outside_drivable = std::max(info.outside_drivable, q.outside_drivable(c));
-  info.in_single_lane = inside_one_lane(q, box.center, corners);
-  for (int lane : q.lanes_containing(box.center)) info.in_intersection = info.in_intersection || map.lanes[size_t(lane)].is_connector;
+  // Each point is asked once (PDM-Closed's scorer asks this of every simulated state).
+  std::array<LaneSet, 4> corner_lanes;
+  for (size_t i = 0; i < 4; ++i) {
+    const PointFacts f = q.facts(corners[i]);
+    info.outside_drivable = std::max(info.outside_drivable, f.outside);
+    corner_lanes[i] = f.lanes;
+  }
+  const LaneSet center_lanes = q.lanes_containing(box.center);
+  info.in_single_lane = inside_one_lane(map, center_lanes, corner_lanes);
+  for (int lane : center_lanes) info.in_intersection = info.in_intersection || map.lanes[size_t(lane)].is_connector;
   if (!speed_limit) return info;
   const int matched = map.match_lane({box.center.x, box.center.y, ego.heading});
   if (matched >= 0) info.speed_limit = map.lanes[size_t(matched)].speed_limit;

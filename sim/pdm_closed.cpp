@@ -212,14 +212,26 @@ void PdmClosedPlanner::add_idm_timed(const data::WorldSnapshot& snap, const std:
   const data::Pose ego = snap.ego().pose();
   const PathOccupancy occ = occupancy(snap, 0, agents);
   const double speed_limit = mix.idm_target_from_plan ? 0.0 : lane_speed_limit(snap);
+  // The arc length reached every kDt from the ego's place, one profile per factor; aimed at the
+  // limit, every proposal shares them.
+  auto profile = [&](double target, size_t f) {
+    std::vector<double> s = idm_profile(snap, 0, mix.idm_speed_factors[f] * target, occ);
+    for (double& v : s) v -= occ.s0;
+    return s;
+  };
+  std::vector<std::vector<double>> shared;
+  if (!mix.idm_target_from_plan)
+    for (size_t f = 0; f < mix.idm_speed_factors.size(); ++f) shared.push_back(profile(speed_limit, f));
   for (size_t i = 0; i < external.size(); ++i) {
     const Trajectory& plan = external[i].plan;
     if (plan.poses.empty()) continue;
     const double horizon = plan.t.back();
-    const double target = mix.idm_target_from_plan ? (horizon > 0 ? path_length(plan, ego) / horizon : 0.0) : speed_limit;
+    const double to_plan_speed = mix.idm_target_from_plan && horizon > 0 ? path_length(plan, ego) / horizon : 0.0;
+    std::vector<double> own;
     for (size_t f = 0; f < mix.idm_speed_factors.size(); ++f) {
-      std::vector<double> s = idm_profile(snap, 0, mix.idm_speed_factors[f] * target, occ), t;
-      for (size_t k = 0; k < s.size(); ++k) s[k] -= occ.s0, t.push_back(kDt * double(k));
+      const std::vector<double>& s = mix.idm_target_from_plan ? (own = profile(to_plan_speed, f)) : shared[f];
+      std::vector<double> t(s.size());
+      for (size_t k = 0; k < s.size(); ++k) t[k] = kDt * double(k);
       PdmProposal pr;
       pr.source = int(i), pr.timing = int(f), pr.prior = external[i].prior;
       pr.plan = retime_along(plan, ego, t, s);

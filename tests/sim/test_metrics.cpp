@@ -1,8 +1,10 @@
 // Each CLS metric on hand-built situations, with the expected values worked out in the comments.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
+#include "sim/map_query.h"
 #include "sim/metrics.h"
 #include "sim/savgol.h"
 #include "tests/sim/hand_maps.h"
@@ -371,6 +373,34 @@ TEST(Metrics, LeftTurnThroughTheIntersection) {
   EXPECT_FALSE(info.in_intersection);
   EXPECT_TRUE(info.in_single_lane);
   EXPECT_DOUBLE_EQ(info.speed_limit, 15.0);
+}
+
+// PDM-Closed's memo answers what the exact query answers at each 0.1 m cell's centre, for the same
+// cell asked again, and across the table's growth (every point of a 4 m x 8 m patch of the
+// intersection, about 3200 cells: the table starts at 1024 slots).
+TEST(LatticeMapQuery, AnswersTheExactQueryAtCellCentresAcrossGrowth) {
+  data::Map map = intersection();
+  map.build_index();
+  const MapQuery exact(map);
+  const LatticeMapQuery memo(map);
+  auto same = [](const PointFacts& a, const PointFacts& b) {
+    return a.outside == b.outside && std::equal(a.lanes.begin(), a.lanes.end(), b.lanes.begin(), b.lanes.end());
+  };
+  int in_lanes = 0, outside = 0;
+  for (int pass = 0; pass < 2; ++pass)
+    for (int i = 0; i < 40; ++i)
+      for (int j = 0; j < 80; ++j) {
+        const data::Vec2 centre{(double(i - 120) + 0.5) * 0.1, (double(j - 60) + 0.5) * 0.1};  // as the memo computes it
+        const data::Vec2 inside_cell{centre.x + 0.03, centre.y - 0.04};
+        const PointFacts want = exact.facts(centre);
+        ASSERT_TRUE(same(memo.facts(inside_cell), want)) << centre.x << ", " << centre.y;
+        EXPECT_EQ(memo.lanes_containing(centre).n, want.lanes.n);
+        EXPECT_EQ(memo.outside_drivable(centre), want.outside);
+        in_lanes += !want.lanes.empty(), outside += want.outside > 0;
+      }
+  EXPECT_EQ(memo.size(), 40u * 80u);
+  EXPECT_GT(in_lanes, 0);  // the patch holds lanes and off-road cells both
+  EXPECT_GT(outside, 0);
 }
 
 TEST(SavitzkyGolay, ExactOnPolynomialsIncludingTheEnds) {
