@@ -75,19 +75,30 @@ std::vector<double> direction_progress(const MapQuery& q, const std::vector<data
                                        const data::VehicleGeometry& g) {
   const Map& map = q.map();
   std::vector<double> progress(ego.size(), 0.0);
+  // The previous step's arc positions of its centre, by lane: the ego mostly stays on its lanes, so
+  // each projection serves two steps.
+  LaneSet prev_lanes;
+  std::array<double, 8> prev_arc{};
   for (size_t k = 1; k < ego.size(); ++k) {
     const Vec2 prev = data::ego_box(ego[k - 1], g).center, cur = data::ego_box(ego[k], g).center;
     // Of the lanes holding the ego now, the one that reads the step most favourably: overlapping
     // connectors of other directions inside an intersection must not count as wrong-way driving.
     double best = 0.0;
     bool any = false;
-    for (int lane : q.lanes_containing(cur)) {
+    const LaneSet lanes = q.lanes_containing(cur);
+    std::array<double, 8> cur_arc{};
+    for (int i = 0; i < lanes.n; ++i) {
+      const int lane = lanes.lanes[size_t(i)];
       const auto& line = map.lanes[size_t(lane)].centerline;
       const auto& arc = map.lane_arc(lane);
-      const double ds = arc_position(line, arc, cur) - arc_position(line, arc, prev);
+      const int* known = std::find(prev_lanes.begin(), prev_lanes.end(), lane);
+      const double from = known != prev_lanes.end() ? prev_arc[size_t(known - prev_lanes.begin())] : arc_position(line, arc, prev);
+      cur_arc[size_t(i)] = arc_position(line, arc, cur);
+      const double ds = cur_arc[size_t(i)] - from;
       best = any ? std::max(best, ds) : ds;
       any = true;
     }
+    prev_lanes = lanes, prev_arc = cur_arc;
     progress[k] = any ? best : 0.0;
   }
   return progress;
