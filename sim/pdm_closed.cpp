@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include "sim/baselines.h"
 #include "sim/proposals.h"
@@ -256,6 +258,11 @@ void PdmClosedPlanner::score(const data::WorldSnapshot& snap, const std::vector<
   if (past > 0) motion.assign(history.end() - 1 - std::ptrdiff_t(past), history.end() - 1);
 
   for (PdmProposal& pr : proposals_) {
+    if (pr.same_as >= 0) {  // the same roll-out as an earlier proposal's: the same terms
+      const PdmProposal& twin = proposals_[size_t(pr.same_as)];
+      pr.metric = twin.metric, pr.time_to_collision = twin.time_to_collision, pr.raw_progress = twin.raw_progress;
+      continue;
+    }
     const auto& states = pr.simulated;
     std::vector<EgoMapInfo> info;
     info.reserve(states.size());
@@ -363,6 +370,41 @@ Trajectory PdmClosedPlanner::brake_plan(const EgoState& ego) const {
   return plan;
 }
 
+namespace {
+
+// The bits of a plan's times and poses, hashed (FNV-1a).
+uint64_t plan_hash(const Trajectory& plan) {
+  uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](double v) {
+    uint64_t bits;
+    std::memcpy(&bits, &v, sizeof bits);
+    h = (h ^ bits) * 1099511628211ull;
+  };
+  for (double t : plan.t) mix(t);
+  for (const data::Pose& p : plan.poses) mix(p.x), mix(p.y), mix(p.heading);
+  return h;
+}
+
+bool same_bits(const Trajectory& a, const Trajectory& b) {
+  return a.t.size() == b.t.size() && a.poses.size() == b.poses.size() &&
+         std::memcmp(a.t.data(), b.t.data(), sizeof(double) * a.t.size()) == 0 &&
+         std::memcmp(a.poses.data(), b.poses.data(), sizeof(data::Pose) * a.poses.size()) == 0;
+}
+
+// Proposals whose plans are bit for bit those of an earlier one (IDM timings that agree behind a
+// leader or at a stop, for instance) point at it: the roll-out and its score would be the same.
+void mark_identical_plans(std::vector<PdmProposal>& proposals) {
+  std::vector<uint64_t> hashes(proposals.size());
+  for (size_t i = 0; i < proposals.size(); ++i) {
+    hashes[i] = plan_hash(proposals[i].plan);
+    for (size_t j = 0; j < i && proposals[i].same_as < 0; ++j)
+      if (proposals[j].same_as < 0 && hashes[j] == hashes[i] && same_bits(proposals[j].plan, proposals[i].plan))
+        proposals[i].same_as = int(j);
+  }
+}
+
+}  // namespace
+
 Trajectory PdmClosedPlanner::plan_with(const data::WorldSnapshot& snap, const std::vector<ExternalProposal>& external,
                                        const ProposalMix& mix) {
   proposals_.clear();
@@ -405,7 +447,11 @@ Trajectory PdmClosedPlanner::plan_with(const data::WorldSnapshot& snap, const st
   }
   add_idm_timed(snap, external, mix, agents);
   TDDM_CHECK(!proposals_.empty(), "pdm-closed: no proposals to score (centreline off and no external proposals)");
-  for (PdmProposal& pr : proposals_) simulate(snap, pr);
+  mark_identical_plans(proposals_);
+  for (PdmProposal& pr : proposals_) {
+    if (pr.same_as < 0) simulate(snap, pr);
+    else pr.simulated = proposals_[size_t(pr.same_as)].simulated;
+  }
   score(snap, agents, mix.prior_weight);
 
   const size_t best = best_proposal();

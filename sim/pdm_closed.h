@@ -103,6 +103,7 @@ struct PdmProposal {
   double raw_progress = 0;         // m along the centreline
   double score = 0;
   double time_to_collision = 1e9;  // s to the first at-fault collision
+  int same_as = -1;                // an earlier proposal with a bit-identical plan: simulated and scored once
 };
 
 // Agents along one proposal path over the forecast: per step, those overlapping the ego's corridor.

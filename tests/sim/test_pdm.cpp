@@ -33,6 +33,7 @@ TEST(PdmClosed, FifteenProposalsOverFourSecondsReturningEight) {
   const Trajectory plan = pdm.plan(snapshot_at_start(s));
   ASSERT_EQ(pdm.proposals().size(), 15u);
   for (const auto& p : pdm.proposals()) {
+    EXPECT_EQ(p.same_as, -1);  // every speed factor drives differently on an empty road
     EXPECT_EQ(p.simulated.size(), 41u);
     EXPECT_EQ(p.plan.poses.size(), 81u);
     EXPECT_EQ(p.plan.t.front(), 0.0);
@@ -47,6 +48,36 @@ TEST(PdmClosed, FifteenProposalsOverFourSecondsReturningEight) {
   for (const auto& p : pdm.proposals()) best = std::max(best, p.score);
   EXPECT_DOUBLE_EQ(pdm.proposals()[4].score, best);
   EXPECT_FALSE(pdm.braked());
+}
+
+// Proposals whose plans are bit for bit an earlier one's (here: standing just behind a stopped car,
+// every speed factor stays put) are simulated and scored once and carry their twin's terms.
+TEST(PdmClosed, IdenticalPlansShareOneRollOutAndScore) {
+  auto parked = constant_track(1, AgentType::Vehicle, 16.5, -1.75, 0, 0);
+  auto s = make_scenario(straight_road(1, 1, 400, 15), drive_straight(10, -1.75, 0), {parked}, {1});
+  PdmClosedPlanner pdm;
+  pdm.reset(s);
+  pdm.plan(snapshot_at_start(s));
+  const auto& all = pdm.proposals();
+  ASSERT_EQ(all.size(), 15u);
+  int twins = 0;
+  for (size_t i = 0; i < all.size(); ++i) {
+    const PdmProposal& p = all[i];
+    if (p.same_as < 0) continue;
+    ++twins;
+    ASSERT_LT(p.same_as, int(i));
+    const PdmProposal& twin = all[size_t(p.same_as)];
+    EXPECT_EQ(twin.same_as, -1);
+    EXPECT_EQ(p.path, twin.path);  // the offsets differ in their first pose
+    EXPECT_EQ(p.plan.t, twin.plan.t);
+    for (size_t k = 0; k < p.plan.poses.size(); ++k) EXPECT_EQ(p.plan.poses[k].x, twin.plan.poses[k].x);
+    ASSERT_EQ(p.simulated.size(), twin.simulated.size());
+    EXPECT_EQ(p.simulated.back().x, twin.simulated.back().x);
+    EXPECT_EQ(p.score, twin.score);
+    EXPECT_EQ(p.metric.multiplier(), twin.metric.multiplier());
+    EXPECT_EQ(p.raw_progress, twin.raw_progress);
+  }
+  EXPECT_EQ(twins, 12);  // 3 paths x 5 speed factors: one roll-out per path
 }
 
 TEST(PdmClosed, StopsBehindAStoppedCarWithoutCollision) {
