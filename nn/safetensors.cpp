@@ -32,11 +32,17 @@ json read_header(const std::string& path, std::ifstream& in, uint64_t& data_star
   std::string text(len, '\0');
   in.read(text.data(), std::streamsize(len));
   data_start = 8 + len;
+  json header;
   try {
-    return json::parse(text);
+    header = json::parse(text);
   } catch (const json::exception& e) {  // parse errors, and numbers beyond double (out_of_range)
     fail(path, ": corrupt safetensors header: ", e.what());
   }
+  // Every reader looks keys up in it: a header of another JSON type (`0`) is corrupt, not a crash.
+  if (!header.is_object()) fail(path, ": corrupt safetensors header (not a JSON object)");
+  if (header.contains("__metadata__") && !header["__metadata__"].is_object())
+    fail(path, ": corrupt safetensors header ('__metadata__' is not a JSON object)");
+  return header;
 }
 
 // The header's tensor entries must tile the data section: each [begin, end) inside it, none
