@@ -1,6 +1,9 @@
 // One ONNX pattern per engine op (opset 17). Each reads the node's inputs, attributes and shapes as
 // the op's forward in autograd/ops_*.cpp left them, and writes the same arithmetic.
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <limits>
 
 #include "infer/onnx_translator.h"
@@ -13,7 +16,10 @@ int64_t last(const ag::Shape& s) { return s[s.ndim() - 1]; }
 
 // A constant vector [n] of one value (LayerNorm's scale and bias where the engine has none).
 std::string Translator::filled(int64_t n, float v) {
-  const std::string name = (v == 1.0f ? "ones_" : v == 0.0f ? "zeros_" : "fill_" + std::to_string(v) + "_") + std::to_string(n);
+  // Other values are named by their bits: a decimal rendering would give 1e-7 and 2e-7 one name.
+  char bits[16];
+  std::snprintf(bits, sizeof bits, "%08x_", std::bit_cast<uint32_t>(v));
+  const std::string name = (v == 1.0f ? "ones_" : v == 0.0f ? "zeros_" : "fill_" + std::string(bits)) + std::to_string(n);
   if (initialized_.insert(name).second) {
     const std::vector<float> values(size_t(n), v);
     g_.initializers.push_back(float_tensor(name, {n}, values.data()));

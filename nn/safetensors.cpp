@@ -48,8 +48,7 @@ json read_header(const std::string& path, std::ifstream& in, uint64_t& data_star
 // The header's tensor entries must tile the data section: each [begin, end) inside it, none
 // overlapping another, no bytes unclaimed (as the format requires). Overlapping entries would let one
 // stored tensor be read as two parameters.
-void check_layout(const std::string& path, const json& header, uint64_t data_bytes) {
-  if (!header.is_object()) fail(path, ": corrupt safetensors header (not a JSON object)");
+void check_layout(const std::string& path, const json& header, uint64_t data_bytes) {  // header: read_header's object
   std::vector<std::pair<std::pair<uint64_t, uint64_t>, std::string>> spans;
   for (auto it = header.begin(); it != header.end(); ++it) {
     if (it.key() == "__metadata__") continue;
