@@ -113,7 +113,7 @@ Table::Table(const h5::Location& loc, const std::string& name, hid_t type, const
 }
 
 void Table::read_hdf5(hsize_t row0, hsize_t n, void* out) const {
-  h5::read_rows_hdf5(ds_.id(), type_, dims_, row0, n, out, where_);
+  h5::read_rows_hdf5(ds_.id(), type_, dims_, layout_, row0, n, out, where_);
 }
 
 void Table::read_raw(hsize_t row0, hsize_t n, void* out) const {

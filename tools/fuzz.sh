@@ -71,6 +71,13 @@ set -e
 execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$LOG" | grep -o '[0-9]*$' | tail -1 || echo 0)
 secs=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$LOG" | grep -o '[0-9]*$' | tail -1 || echo 0)
 last=$(grep -E '^#[0-9]+' "$LOG" | tail -1)
+# Fork mode (-fork=1 -ignore_crashes=1: the run goes on past findings) prints no final stats: its
+# status lines give the executions so far ("#N: ...") and the time ("time: Ts").
+if [ "$execs" = 0 ] && [ -n "$last" ]; then
+  execs=$(echo "$last" | grep -oE '^#[0-9]+' | tr -d '#')
+  t=$(echo "$last" | grep -oE 'time: [0-9]+' | grep -oE '[0-9]+' || echo 0)
+  secs=$(( t > 0 ? execs / t : 0 ))
+fi
 cov=$(echo "$last" | grep -o 'cov: [0-9]*' | grep -o '[0-9]*' || echo '?')
 ft=$(echo "$last" | grep -o 'ft: [0-9]*' | grep -o '[0-9]*' || echo '?')
 corp=$(echo "$last" | grep -o 'corp: [0-9]*' | grep -o '[0-9]*' || echo '?')

@@ -47,7 +47,9 @@ ChunkLayout chunk_layout(hid_t dataset, hid_t mem_type, const Dims& dims) {
     else known_filters = false;  // some other filter (or a damaged pipeline message): HDF5's path
   }
   Handle file_type(H5Dget_type(dataset), Handle::Kind::Datatype);
-  l.decodable = l.whole_rows && known_filters && file_type.valid() && H5Tequal(file_type.id(), mem_type) > 0;
+  l.verifiable = l.whole_rows && known_filters && file_type.valid() && H5Tget_size(file_type.id()) > 0;
+  if (l.verifiable) l.file_row_bytes = row_elements(dims) * H5Tget_size(file_type.id());
+  l.decodable = l.verifiable && H5Tequal(file_type.id(), mem_type) > 0;
   return l;
 }
 
@@ -76,9 +78,14 @@ void decode_chunk(hid_t dataset, const ChunkLayout& layout, const Dims& dims, hs
     }
     ~Hdf5Time() { stop(); }
   } hdf5_time{hdf5_ns};
+  // The size the chunk index records: H5Dget_chunk_storage_size reports the nominal size for
+  // unfiltered chunks, which hides a chunk stored shorter than its rows.
   hsize_t stored = 0;
-  if (H5Dget_chunk_storage_size(dataset, offset.data(), &stored) < 0) fail(what, ": cannot locate the chunk");
-  if (stored == 0) {  // never written: HDF5's fill value, zero
+  haddr_t address = HADDR_UNDEF;
+  unsigned index_mask = 0;
+  if (H5Dget_chunk_info_by_coord(dataset, offset.data(), &index_mask, &address, &stored) < 0)
+    fail(what, ": cannot locate the chunk");
+  if (address == HADDR_UNDEF || stored == 0) {  // never written: HDF5's fill value, zero
     out.assign(chunk_bytes, 0);
     return;
   }
@@ -113,7 +120,28 @@ void check_rows(const Dims& dims, hsize_t row0, hsize_t n, const std::string& wh
   const hsize_t rows = dims.empty() ? 0 : dims[0];
   if (row0 > rows || n > rows - row0) fail(where, ": rows [", row0, ", ", row0 + n, ") out of range (", rows, " rows)");
 }
+
+
+// Decodes (and drops) every chunk of rows [row0, row0 + n) in the file's own type: decode_chunk
+// checks the stored and decoded sizes against the rows, which HDF5's conversion path does not.
+void verify_chunks(hid_t dataset, const ChunkLayout& layout, const Dims& dims, hsize_t row0, hsize_t n,
+                   const std::string& where) {
+  ChunkLayout in_file = layout;
+  in_file.row_bytes = layout.file_row_bytes;
+  in_file.decodable = true;
+  std::vector<uint8_t> decoded, scratch;
+  const hsize_t cr = layout.chunk_rows;
+  for (hsize_t c = row0 / cr; c * cr < row0 + n; ++c) decode_chunk(dataset, in_file, dims, c, decoded, scratch, where);
+}
 }  // namespace
+
+void read_rows_hdf5(hid_t dataset, hid_t mem_type, const Dims& dims, const ChunkLayout& layout, hsize_t row0,
+                    hsize_t n, void* out, const std::string& where) {
+  check_rows(dims, row0, n, where);
+  if (n == 0) return;
+  if (layout.verifiable) verify_chunks(dataset, layout, dims, row0, n, where);
+  read_rows_hdf5(dataset, mem_type, dims, row0, n, out, where);
+}
 
 void read_rows_hdf5(hid_t dataset, hid_t mem_type, const Dims& dims, hsize_t row0, hsize_t n, void* out,
                     const std::string& where) {
@@ -130,7 +158,7 @@ void read_rows_hdf5(hid_t dataset, hid_t mem_type, const Dims& dims, hsize_t row
 
 void read_rows_guarded(hid_t dataset, hid_t mem_type, const Dims& dims, const ChunkLayout& layout, hsize_t row0,
                        hsize_t n, void* out, const std::string& where, ChunkCache& cache) {
-  if (!layout.decodable) return read_rows_hdf5(dataset, mem_type, dims, row0, n, out, where);
+  if (!layout.decodable) return read_rows_hdf5(dataset, mem_type, dims, layout, row0, n, out, where);
   check_rows(dims, row0, n, where);
   auto* dst = static_cast<uint8_t*>(out);
   const hsize_t cr = layout.chunk_rows;

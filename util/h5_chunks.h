@@ -24,6 +24,10 @@ struct ChunkLayout {
   std::vector<Filter> filters;  // in the order HDF5 applied them when writing
   bool decodable = false;
   size_t row_bytes = 0;         // bytes of one row of the asked-for type
+  // Whole rows and known filters, whatever the element type: each chunk's stored and decoded sizes
+  // can be checked here before HDF5 converts it (file_row_bytes: one row in the file's type).
+  bool verifiable = false;
+  size_t file_row_bytes = 0;
 };
 ChunkLayout chunk_layout(hid_t dataset, hid_t mem_type, const Dims& dims);
 
@@ -46,7 +50,12 @@ void read_rows_guarded(hid_t dataset, hid_t mem_type, const Dims& dims, const Ch
 // The same, for a one-off read: the layout looked up, no cache kept.
 void read_rows_guarded(hid_t dataset, hid_t mem_type, const Dims& dims, hsize_t row0, hsize_t n, void* out,
                        const std::string& where);
-// The same rows through H5Dread: HDF5's own filters and type conversion, for any layout.
+// The same rows through H5Dread: HDF5's own filters and type conversion, for any layout. A
+// verifiable layout has every chunk of the rows decoded here first, so that a chunk whose size does
+// not match its rows is our error, not a read past libhdf5's buffer (it trusts the chunk index).
+void read_rows_hdf5(hid_t dataset, hid_t mem_type, const Dims& dims, const ChunkLayout& layout, hsize_t row0,
+                    hsize_t n, void* out, const std::string& where);
+// The same, the layout looked up.
 void read_rows_hdf5(hid_t dataset, hid_t mem_type, const Dims& dims, hsize_t row0, hsize_t n, void* out,
                     const std::string& where);
 

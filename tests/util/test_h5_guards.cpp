@@ -132,6 +132,38 @@ TEST_F(H5Chunks, AnImpossibleStoredSizeIsRefusedBeforeAnyAllocation) {
             std::string::npos);
 }
 
+// A chunk stored shorter than its rows, in a dataset HDF5 must convert (doubles read as floats):
+// libhdf5 1.10.8 trusts the chunk index and copies past its buffer (the fuzzer's scenes finding of
+// 2026-12-24); the chunks are now decoded and size-checked here before HDF5 converts them.
+TEST_F(H5Chunks, AShortChunkOfAConvertedDatasetIsAnErrorNotAnOverread) {
+  {  // HDF5's default format: its version-1 B-tree stores each chunk's size, unfiltered ones too
+    hid_t f = H5Fcreate(path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    const hsize_t dims[2] = {20, 6}, chunk[2] = {5, 6};
+    hid_t space = H5Screate_simple(2, dims, nullptr), dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_chunk(dcpl, 2, chunk);
+    hid_t ds = H5Dcreate2(f, "doubles", H5T_IEEE_F64LE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    std::vector<double> rows(20 * 6);
+    for (size_t i = 0; i < rows.size(); ++i) rows[i] = double(i) * 0.5;
+    H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data());
+    const hsize_t second[2] = {5, 0};
+    ASSERT_GE(H5Dwrite_chunk(ds, H5P_DEFAULT, 0, second, 5 * 6 * sizeof(double) / 2, rows.data()), 0);  // half a chunk
+    H5Dclose(ds), H5Pclose(dcpl), H5Sclose(space), H5Fclose(f);
+  }
+  h5::File f = h5::File::open_read(path_);
+  h5::Handle ds(H5Dopen2(f.id(), "doubles", H5P_DEFAULT), h5::Handle::Kind::Dataset);
+  const h5::ChunkLayout l = h5::chunk_layout(ds.id(), H5T_NATIVE_FLOAT, {20, 6});
+  EXPECT_FALSE(l.decodable);
+  EXPECT_TRUE(l.verifiable);
+  EXPECT_EQ(l.file_row_bytes, 6 * sizeof(double));
+  std::vector<float> out(5 * 6);
+  h5::read_rows(f.root(), "doubles", 0, 5, out.data());  // chunk 0 is whole, and converted
+  EXPECT_EQ(out[7], 3.5f);
+  const std::string err = error_of([&] { h5::read_rows(f.root(), "doubles", 5, 5, out.data()); });
+  EXPECT_NE(err.find("'doubles': chunk of rows [5, 10)"), std::string::npos) << err;
+  EXPECT_NE(err.find("expected 240"), std::string::npos) << err;
+  EXPECT_EQ(err.find('\n'), std::string::npos) << err;
+}
+
 TEST_F(H5Chunks, FilesWeWriteCarryHeaderChecksums) {
   // Superblock version 2 or 3 (HDF5 1.8's format) has a checksum, and so do its object headers.
   std::ifstream in(path_, std::ios::binary);
