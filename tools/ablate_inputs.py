@@ -41,6 +41,15 @@ def scale_speed(k):
     return edit
 
 
+def zero_state(lo, hi):
+    """Columns lo..hi-1 of the ego's current state set to 0 (6-7: acceleration, 8-9: steering and yaw rate)."""
+    def edit(f):
+        e = f["ego_current_state"][:]
+        e[:, lo:hi] = 0
+        f["ego_current_state"][...] = e
+    return edit
+
+
 def drop_pedestrians(f):
     past, fut = f["neighbor_agents_past"][:], f["neighbor_agents_future"][:]
     walking = (past[:, :, -1, 9] > 0) | (past[:, :, -1, 10] > 0)  # one-hot pedestrian or bicycle now
@@ -62,6 +71,8 @@ VARIANTS = {
     "speed0": scale_speed(0.0),
     "speed_x1.5": scale_speed(1.5),
     "speed_x10": scale_speed(10.0),
+    "accel0": zero_state(6, 8),
+    "yaw0": zero_state(8, 10),
     "no_limits": zero(*LIMIT_KEYS),
     "no_agents": zero("neighbor_agents_past", "neighbor_agents_future"),
     "no_pedestrians": drop_pedestrians,
