@@ -19,6 +19,7 @@ try:
     import matplotlib
     matplotlib.use("Agg")
     matplotlib.rcParams["svg.fonttype"] = "none"  # text as text: smaller files
+    matplotlib.rcParams["svg.hashsalt"] = "tddm"  # fixed element ids: the same data give the same file
     import matplotlib.pyplot as plt
 except ImportError as e:
     sys.exit(f"compare_scenes: needs numpy, h5py and matplotlib ({e})")
@@ -127,7 +128,7 @@ def plot(group, names, fa, fb, label_a, label_b, path):
     fig.suptitle(group, fontsize=9)
     fig.tight_layout()
     tmp = path + ".tmp.svg"
-    fig.savefig(tmp, format="svg")
+    fig.savefig(tmp, format="svg", metadata={"Date": None})
     plt.close(fig)
     os.replace(tmp, path)
 
