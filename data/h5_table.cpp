@@ -5,6 +5,7 @@
 
 #include "data/chunk_pipeline.h"
 #include "util/error.h"
+#include "util/memory.h"
 
 namespace tddm::data::h5t {
 
@@ -110,6 +111,15 @@ Table::Table(const h5::Location& loc, const std::string& name, hid_t type, const
   }
   row_size_ = product(row_shape);
   layout_ = h5::chunk_layout(ds_.id(), type_, dims_);
+}
+
+void Table::check_rows_fit(hsize_t row0, hsize_t n, size_t elem_bytes) const {
+  const hsize_t rows = dims_.empty() ? 0 : dims_[0];
+  if (row0 > rows || n > rows - row0) fail(where_, ": rows [", row0, ", ", row0 + n, ") out of range (", rows, " rows)");
+  const double bytes = double(n) * double(row_size_) * double(elem_bytes), limit = physical_memory_bytes();
+  if (bytes > limit)
+    fail(where_, ": ", n, " rows (", bytes / 1e9, " GB) are more than this machine's ", limit / 1e9,
+         " GB of memory (corrupt header?)");
 }
 
 void Table::read_hdf5(hsize_t row0, hsize_t n, void* out) const {

@@ -10,6 +10,7 @@
 #include "data/h5_table.h"
 #include "util/error.h"
 #include "util/h5.h"
+#include "util/h5_chunks.h"
 
 namespace tddm::data {
 
@@ -72,6 +73,12 @@ SceneDataset::SceneDataset(const std::string& path) : path_(path) {
       const h5::ChunkLayout& l = t.layout();
       if (l.chunk_rows == 0) fail(t.where(), ": not chunked (samples must be stored in chunks)");
       if (!l.whole_rows) fail(t.where(), ": chunks must span whole samples");
+      // A chunk is decoded whole into one buffer per key: a damaged header's chunk size must be
+      // a named error here, not an allocation in read_chunk (decode_chunk's own limit).
+      const double chunk_bytes = double(l.chunk_rows) * double(elements(k) * (k.is_bool ? 1 : 4));
+      if (chunk_bytes > double(h5::kMaxChunkBytes))
+        fail(t.where(), ": chunks of ", l.chunk_rows, " samples (", chunk_bytes / 1e9,
+             " GB) are larger than the 1 GiB a chunk may decode to (corrupt header?)");
       TDDM_CHECK(chunk_ == 0 || int64_t(l.chunk_rows) == chunk_, t.where(), ": chunks of ", l.chunk_rows,
                  " samples, other keys use ", chunk_);
       chunk_ = int64_t(l.chunk_rows);

@@ -189,8 +189,14 @@ Dims dataset_dims(const Location& loc, const std::string& name, hid_t ds) {
   Handle space(H5Dget_space(ds), Handle::Kind::Dataspace);
   int rank = H5Sget_simple_extent_ndims(space.id());
   if (rank < 0) fail(loc.where(name), ": cannot read dataspace");
-  Dims dims(rank);
-  H5Sget_simple_extent_dims(space.id(), dims.data(), nullptr);
+  Dims dims(rank), max(rank);
+  H5Sget_simple_extent_dims(space.id(), dims.data(), max.data());
+  // A damaged dataspace message can declare more rows than its own maximum; libhdf5 1.10 accepts
+  // it (newer versions refuse), and a reader would then walk millions of chunks that do not exist.
+  for (int d = 0; d < rank; ++d)
+    if (max[size_t(d)] != H5S_UNLIMITED && dims[size_t(d)] > max[size_t(d)])
+      fail(loc.where(name), ": dimension ", d, " is ", dims[size_t(d)], ", more than its declared maximum ",
+           max[size_t(d)], " (corrupt header?)");
   return dims;
 }
 

@@ -58,9 +58,6 @@ void decode_chunk(hid_t dataset, const ChunkLayout& layout, const Dims& dims, hs
   TDDM_CHECK(layout.decodable, where, ": chunks not decodable here (layout, filters or element type)");
   const hsize_t cr = layout.chunk_rows, rows = dims[0];
   if (c >= (rows + cr - 1) / cr) fail(where, ": chunk ", c, " out of range");
-  // HDF5 caps a chunk at 4 GiB; ours are a few hundred kB. A larger one is a damaged header, and
-  // must not become an allocation.
-  constexpr uint64_t kMaxChunkBytes = uint64_t(1) << 30;
   if (layout.row_bytes == 0) return out.clear();  // rows of no elements
   if (cr > kMaxChunkBytes / layout.row_bytes)
     fail(where, ": chunks of ", cr, " rows of ", layout.row_bytes, " bytes (more than 1 GiB) are refused");

@@ -15,6 +15,10 @@ namespace tddm::h5 {
 
 enum class Filter { Shuffle, Deflate };
 
+// The largest chunk decode_chunk decodes. HDF5 caps a chunk at 4 GiB; ours are a few hundred kB. A
+// larger one is a damaged header, and must not become an allocation.
+constexpr uint64_t kMaxChunkBytes = uint64_t(1) << 30;
+
 // How a dataset is stored, and whether decode_chunk can read it: chunked along axis 0 only (a chunk
 // spans whole rows), shuffle and deflate as its only filters, and its element type in the file
 // equal to the one asked for (no byte-order or width conversion).

@@ -132,6 +132,32 @@ TEST_F(SceneDatasetTest, RejectsMissingKeyWrongDtypeWrongShape) {
   EXPECT_NE(err.find("'route_lanes': 39 samples"), std::string::npos) << err;
 }
 
+// The fuzzer's scenes finding of 2026-12-24: a damaged 'frame_index' header declaring 3 x 2^49 rows
+// became a std::vector of that size (ASan: allocator out of memory), not a named error.
+TEST_F(SceneDatasetTest, RowAndChunkCountsBeyondMemoryAreNamedErrors) {
+  auto replace_chunked = [&](const char* name, hid_t type, std::vector<hsize_t> dims, std::vector<hsize_t> chunk) {
+    SetUp();
+    hid_t file = open_rw(path_);
+    H5Ldelete(file, name, H5P_DEFAULT);
+    std::vector<hsize_t> max = dims;
+    max[0] = H5S_UNLIMITED;  // so that a chunk may hold more rows than the dataset has
+    hid_t space = H5Screate_simple(int(dims.size()), dims.data(), max.data()), dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_chunk(dcpl, int(chunk.size()), chunk.data());
+    hid_t ds = H5Dcreate2(file, name, type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);  // nothing written: sparse
+    H5Dclose(ds), H5Pclose(dcpl), H5Sclose(space), H5Fclose(file);
+    return error_of([&] { SceneDataset d(path_); });
+  };
+  std::string err = replace_chunked("frame_index", H5T_NATIVE_INT64, {hsize_t(3) << 49}, {64});
+  EXPECT_NE(err.find("'frame_index': 1688849860263936 rows"), std::string::npos) << err;
+  EXPECT_NE(err.find("more than this machine's"), std::string::npos) << err;
+  // Chunks HDF5 accepts (below its 4 GiB) but larger than the 1 GiB our decoder allows.
+  err = replace_chunked("lanes", H5T_NATIVE_FLOAT, {40, 70, 20, 12}, {20000, 70, 20, 12});
+  EXPECT_NE(err.find("'lanes': chunks of 20000 samples (1.344 GB) are larger than the 1 GiB"), std::string::npos)
+      << err;
+  EXPECT_EQ(replace_chunked("lanes", H5T_NATIVE_FLOAT, {40, 70, 20, 12}, {hsize_t(kChunk), 70, 20, 12}), "")
+      << "the writer's own chunking opens";
+}
+
 TEST_F(SceneDatasetTest, NanValueNamesKeySampleAndScenario) {
   hid_t f = open_rw(path_);
   hid_t ds = H5Dopen2(f, "neighbor_agents_past", H5P_DEFAULT);

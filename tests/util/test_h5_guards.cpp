@@ -164,6 +164,29 @@ TEST_F(H5Chunks, AShortChunkOfAConvertedDatasetIsAnErrorNotAnOverread) {
   EXPECT_EQ(err.find('\n'), std::string::npos) << err;
 }
 
+// The fuzzer's scenes timeout of 2026-12-24: a dataspace declaring 16 M rows against a maximum of 1
+// (libhdf5 1.10.8 accepts it) had the reader walk 16 M chunks that do not exist.
+TEST_F(H5Chunks, RowsBeyondTheDeclaredMaximumAreRefused) {
+  const hsize_t rows = 12345;
+  {  // HDF5's default format: no checksum over the dataspace message, so it can be damaged in place
+    hid_t f = H5Fcreate(path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    hid_t space = H5Screate_simple(1, &rows, &rows);
+    hid_t ds = H5Dcreate2(f, "rows", H5T_NATIVE_FLOAT, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    H5Dclose(ds), H5Sclose(space), H5Fclose(f);
+  }
+  std::ifstream in(path_, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.close();
+  std::string both(16, '\0');
+  for (int i = 0; i < 8; ++i) both[size_t(i)] = both[size_t(8 + i)] = char((rows >> (8 * i)) & 0xff);
+  const size_t at = bytes.find(both);  // the dataspace message: current size, then maximum
+  ASSERT_NE(at, std::string::npos);
+  overwrite(path_, at, std::string("\x00\x00\x01\x00\x00\x00\x00\x00", 8));  // 65536 rows
+  h5::File f = h5::File::open_read(path_);
+  const std::string err = error_of([&] { h5::shape(f.root(), "rows"); });
+  EXPECT_NE(err.find("'rows': dimension 0 is 65536, more than its declared maximum 12345"), std::string::npos) << err;
+}
+
 TEST_F(H5Chunks, FilesWeWriteCarryHeaderChecksums) {
   // Superblock version 2 or 3 (HDF5 1.8's format) has a checksum, and so do its object headers.
   std::ifstream in(path_, std::ios::binary);
