@@ -32,15 +32,22 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 // Seconds per byte of a memcpy of `bytes` on this rank (read + write counted as 2 bytes per byte
-// copied): in cache for small working sets, at DRAM speed for large ones, as the exchange's own passes.
+// copied), cold: the copies rotate through a pool of at least 256 MB, far above the last-level
+// cache, so neither side was touched recently. That is how the exchange's passes meet a step's
+// gradients (written by the backward pass long before) and MPI's shared-memory segments (written by
+// the other process); a copy repeated on the same two buffers ran in cache and made the model 1.6-3.2x
+// low at 256 k-4 M floats.
 double memory_seconds_per_byte(size_t bytes) {
   bytes = std::max<size_t>(bytes, 4096);
-  std::vector<char> a(bytes, 1), b(bytes, 0);
+  const size_t slots = std::max<size_t>(4, (size_t(256) << 20) / bytes);
+  std::vector<char> pool(slots * bytes, 1);  // every page mapped before the timing
   const int reps = int(std::clamp<size_t>((size_t(256) << 20) / bytes, 5, 2001));
   std::vector<double> t;
   for (int r = 0; r < reps; ++r) {
+    char* src = pool.data() + (size_t(2 * r) % slots) * bytes;
+    char* dst = pool.data() + (size_t(2 * r + 1) % slots) * bytes;
     const auto t0 = Clock::now();
-    std::memcpy(b.data(), a.data(), a.size());
+    std::memcpy(dst, src, bytes);
     t.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
   }
   double s = percentile(t, 50) / (2.0 * double(bytes));

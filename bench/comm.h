@@ -15,9 +15,8 @@ namespace tddm::bench {
 // L n floats, unless L = 1, whose shard is sent in place; each collective's copy of the rank's own block; summing S n / K floats). One exchange
 // of m bytes costs, on this machine, a simultaneous send and receive of that size measured apart
 // (dist::exchange_seconds); on a full-duplex network alpha + m beta. Memory passes run at the speed of
-// a memcpy of one slice (4 n / K bytes): the size of the copies the collectives make of a rank's own
-// block. (glibc's memcpy on the AMD EPYC measured here runs at 3-5 GB/s for copies of about 8 KB to
-// 512 KB and at 40-70 GB/s above and below, so the size matters more than cache sizes suggest.)
+// a cold memcpy of one slice (4 n / K bytes, the size of the copies the collectives make of a rank's
+// own block): source and destination out of cache, as a step's gradients and MPI's segments are.
 struct CommModel {
   double alpha_s = 0, beta_s_per_byte = 0;  // a network's (the cluster prediction)
   // With the two exchanges' times given (a2a: one all-to-all exchange, ag: one all-gather exchange).

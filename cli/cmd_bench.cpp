@@ -250,7 +250,7 @@ void print_comm(const bench::CommBench& b) {
               "(memcpy)\n",
               b.latency_s * 1e6, b.large_bandwidth_gb_per_s, b.dram_gb_per_s);
   std::printf("model per row: K-1 pairwise exchanges (both ranks sending at once) of each collective's size + the "
-              "memory passes at the memcpy speed of that working set\n");
+              "memory passes at the speed of a cold memcpy (out of cache) of that working set\n");
   std::printf("%12s %16s %13s %10s %8s %12s %12s %10s\n", "floats", "wire bytes/rank", "measured ms", "model ms", "ratio",
               "a2a xchg ms", "gather xchg", "mem GB/s");
   for (const auto& r : b.rows)
