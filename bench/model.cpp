@@ -117,15 +117,18 @@ ModelBench run_model_bench(const ModelBenchOptions& o) {
   auto measure = [&](const std::string& impl, int threads) {
     set_num_threads(threads);
     int64_t k = 0;
+    double exchange_s = 0;
     dist::take_comm_seconds();
-    const double step_s = median_seconds([&] { step.run(part, o.batch, 1, k++); }, o.step_timing);
+    const double step_s = median_seconds([&] { step.run(part, o.batch, 1, k++), exchange_s += step.exchange_seconds(); },
+                                         o.step_timing);
     const double comm_s = dist::take_comm_seconds() / double(std::max<int64_t>(1, k));
+    exchange_s /= double(std::max<int64_t>(1, k));
     const double lat = median_seconds([&] { forward_once(model, tape, single); }, o.latency_timing);
     // Every rank steps its part: the whole job's FLOPs over its wall time against all ranks' cores.
     out.step_flops = 3.0 * sum_over_ranks(step.forward_flops());
     const double peak = peak_for_threads(threads) * dist::world().size;
     out.rows.push_back({impl, threads, step_s * 1e3, double(o.batch) / step_s, lat * 1e3, comm_s * 1e3,
-                        out.step_flops / step_s * 1e-9 / peak});
+                        out.step_flops / step_s * 1e-9 / peak, exchange_s * 1e3});
   };
   for (int threads : o.threads) measure(impl, threads);
   if (o.load) {

@@ -29,6 +29,7 @@ struct ModelRow {
   double step_ms, samples_per_s, latency_ms;
   double comm_ms = 0;  // per step in collectives (under mpirun; waiting for the slowest rank included)
   double peak_fraction = 0;  // model FLOPs per second over the measured FMA peak at `threads` (bench/peak.h)
+  double exchange_ms = 0;    // of comm_ms, the gradient exchange itself (the rest: waiting for the slowest rank)
 };
 
 struct OpProfileRow {

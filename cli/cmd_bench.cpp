@@ -109,11 +109,11 @@ void print_model(const bench::ModelBenchOptions& o, const bench::ModelBench& m, 
               ag::gemm_backend());
   const bool ranks = dist::world().size > 1;
   std::printf("%-32s %7s %14s %11s %22s %13s%s\n", "implementation", "threads", "train step ms", "samples/s",
-              "batch-1 forward ms", "step / peak", ranks ? "   comm ms/step" : "");
+              "batch-1 forward ms", "step / peak", ranks ? "   comm ms/step  exchange ms/step" : "");
   for (const auto& r : m.rows) {
     std::printf("%-32s %7d %14.1f %11.1f %22.2f %13.3f", r.impl.c_str(), r.threads, r.step_ms, r.samples_per_s, r.latency_ms,
                 r.peak_fraction);
-    if (ranks) std::printf(" %15.2f", r.comm_ms);
+    if (ranks) std::printf(" %15.2f %17.2f", r.comm_ms, r.exchange_ms);
     std::printf("\n");
   }
 }

@@ -120,7 +120,9 @@ StepResult ShardedStep::run(const data::SceneBatch& part, int batch_size, uint64
   const int64_t n = store.numel();
   std::vector<const float*> local;
   for (const auto& v : grads_) local.push_back(v.data());
+  const double comm0 = dist::comm_seconds();
   dist::ordered_shard_sum(local, first_shard_, S, n, g);  // one process: the same loop, no messages
+  exchange_s_ = dist::comm_seconds() - comm0;
   for (const auto& e : store.entries()) {
     const float* p = g + e.offset;
     for (int64_t i = 0; i < e.shape.numel(); ++i)

@@ -36,6 +36,9 @@ class ShardedStep {
   double forward_flops() const;
   // Batch positions [first, last) of this rank's shards in a batch of batch_size samples.
   std::pair<int, int> rank_part(int batch_size) const;
+  // Seconds of the last run() inside the gradient exchange (under MPI): the communication itself,
+  // without the wait for the slowest rank's compute, which the loss gather before it absorbs.
+  double exchange_seconds() const { return exchange_s_; }
 
  private:
   nn::TddmModel& model_;
@@ -43,6 +46,7 @@ class ShardedStep {
   int shards_, first_shard_;
   std::vector<std::unique_ptr<ag::Tape<float>>> tapes_;  // this rank's shards
   std::vector<std::vector<float>> grads_;
+  double exchange_s_ = 0;
 };
 
 }  // namespace tddm::train

@@ -215,6 +215,7 @@ TrainResult Trainer::run(int64_t stop_after) {
   ValMetrics last_val;
   bool last_line_at_end = false;
   double comm_seconds = 0;  // in collectives since the last metrics line (MPI), over comm_steps steps
+  double exchange_seconds = 0;  // of those, in the gradient exchange itself
   int64_t comm_steps = 0;
   while (s.state.step < s.total_steps) {
     // Rank 0's clock and signals decide for every rank, so that all stop at the same step.
@@ -231,7 +232,7 @@ TrainResult Trainer::run(int64_t stop_after) {
     const int64_t B = cfg.batch_size;
     dist::take_comm_seconds();
     const StepResult res = s.step->run(batch, int(B), cfg.seed, step);
-    comm_seconds += dist::take_comm_seconds(), ++comm_steps;
+    comm_seconds += dist::take_comm_seconds(), exchange_seconds += s.step->exchange_seconds(), ++comm_steps;
     const double loss = res.loss;
     const double lr = learning_rate(cfg.optim, step, s.total_steps);
     if (!res.non_finite.empty()) {
@@ -262,8 +263,12 @@ TrainResult Trainer::run(int64_t stop_after) {
                    {"train_loss", r.loss / n},     {"train_l1", r.l1 / n},             {"train_continuity", r.continuity / n},
                    {"train_bce", r.bce / n},       {"train_accuracy", r.accuracy / n}, {"grad_norm", r.grad_norm / n},
                    {"skipped", s.state.skipped},   {"samples", s.state.samples},       {"samples_per_s", sps}};
-      if (distributed) line["ranks"] = dist::world().size, line["comm_s_per_step"] = comm_seconds / double(std::max<int64_t>(1, comm_steps));
-      comm_seconds = 0, comm_steps = 0;
+      if (distributed) {
+        const double steps = double(std::max<int64_t>(1, comm_steps));
+        line["ranks"] = dist::world().size, line["comm_s_per_step"] = comm_seconds / steps;
+        line["exchange_s_per_step"] = exchange_seconds / steps;
+      }
+      comm_seconds = 0, exchange_seconds = 0, comm_steps = 0;
       if (writer && (s.state.step % cfg.val_every == 0 || at_end)) {
         last_val = run_validation();
         line.update(val_json(last_val));

@@ -304,6 +304,8 @@ double exchange_seconds(size_t bytes, int reps) {
   });
 }
 
+double comm_seconds() { return g_comm_seconds; }
+
 double take_comm_seconds() {
   const double s = g_comm_seconds;
   g_comm_seconds = 0;

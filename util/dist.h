@@ -67,5 +67,7 @@ double exchange_seconds(size_t bytes, int reps);
 
 // Seconds spent inside the collectives above since the last call (per-step communication time).
 double take_comm_seconds();
+// The same running total, not reset: the difference around one call times that call alone.
+double comm_seconds();
 
 }  // namespace tddm::dist

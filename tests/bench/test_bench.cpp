@@ -97,8 +97,9 @@ TEST(BenchModel, RowsPerThreadCountAndAProfileOfTheStep) {
   bool has_linear = false;
   for (size_t i = 0; i < m.profile.size(); ++i) {
     EXPECT_EQ(m.profile[i].calls % 3, 0) << m.profile[i].op;  // three identical steps
-    if (i > 0)
+    if (i > 0) {
       EXPECT_GE(m.profile[i - 1].forward_ms + m.profile[i - 1].backward_ms, m.profile[i].forward_ms + m.profile[i].backward_ms);
+    }
     has_linear |= m.profile[i].op == "linear";
   }
   EXPECT_TRUE(has_linear);

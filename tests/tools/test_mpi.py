@@ -28,7 +28,7 @@ if not MPIRUN:
 ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMP_NUM_THREADS="1",
            OMPI_MCA_rmaps_base_oversubscribe="1")
 TMP = tempfile.mkdtemp(prefix="tddm_mpi_")
-TIMING = {"samples_per_s", "comm_s_per_step", "ranks", "wall_seconds", "planner_seconds", "sim_seconds", "jobs"}
+TIMING = {"samples_per_s", "comm_s_per_step", "exchange_s_per_step", "ranks", "wall_seconds", "planner_seconds", "sim_seconds", "jobs"}
 failures = []
 
 
