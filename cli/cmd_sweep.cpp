@@ -17,16 +17,13 @@ struct SweepArgs {
 };
 
 void run_sweep_command(SweepArgs& a) {
-  // Every rank would append the same ledger lines: a cluster runs one cell per job instead.
-  TDDM_CHECK(dist::world().size == 1, "sweep: not under mpirun; run one cell per job with --cell (docs/sweeps.md), "
-             "each of which may be an MPI job of tddm train / tddm simulate");
   for (const auto& g : a.grids) a.o.grids.push_back(sweep::parse_grid(g));
   a.o.presets = a.presets;
   a.o.eval = a.eval;
   a.o.modes = a.modes;
   a.o.progress = !a.quiet;
   const int appended = sweep::run_sweep(a.o);
-  if (!a.o.dry_run) std::printf("sweep: %d ledger lines appended; %s/results.md\n", appended, a.o.out.c_str());
+  if (!a.o.dry_run && dist::world().rank == 0) std::printf("sweep: %d ledger lines appended; %s/results.md\n", appended, a.o.out.c_str());
 }
 
 }  // namespace

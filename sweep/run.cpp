@@ -13,6 +13,7 @@
 #include "sweep/sweep.h"
 #include "train/export.h"
 #include "train/stages.h"
+#include "util/dist.h"
 #include "util/error.h"
 #include "util/files.h"
 #include "util/progress.h"
@@ -99,11 +100,14 @@ bool in_ledger(const std::vector<json>& ledger, const std::string& eval_key) {
 double ensure_model(const Job& j, const std::string& run_dir, const SweepOptions& o, json& info) {
   const std::string model_dir = run_dir + "/model";
   info["trained"] = false;
-  if (file_exists(model_dir + "/config.json")) return 0.0;
-  const bool resume = train::run_started(run_dir);
+  const bool done = file_exists(model_dir + "/config.json");
+  const bool resume = !done && train::run_started(run_dir);
+  dist::barrier();  // under MPI every rank has looked before rank 0 writes anything
+  if (done) return 0.0;
   const train::TrainResult r = train::train_run(j.train, run_dir, resume, o.stop_after_steps);
   if (r.interrupted) return -1.0;
-  train::export_model_folder(run_dir, model_dir);
+  if (dist::world().rank == 0) train::export_model_folder(run_dir, model_dir);
+  dist::barrier();  // the other ranks read the exported folder next
   info["trained"] = true;
   info["resumed"] = resume;
   info["steps"] = r.steps;
@@ -133,14 +137,16 @@ json evaluate(const Job& j, const std::string& model_dir, const std::vector<Eval
       sim::EvaluationOptions eo;
       eo.sim.mode = sim::parse_sim_mode(mode);
       eo.jobs = o.jobs > 0 ? o.jobs : num_threads();
-      eo.progress = o.progress;
-      const auto results = sim::evaluate_planner(file, indices, "tddm", args, eo);
+      eo.progress = o.progress && dist::world().rank == 0;
+      const auto results = sim::evaluate_planner(file, indices, "tddm", args, eo);  // under MPI: sharded, all results on every rank
       const sim::Summary s = sim::summarize(results);
       const std::string dir = cat(eval_dir, "/", t.name, "-", mode);
-      make_dirs(dir);
-      std::string lines;
-      for (const auto& r : results) lines += sim::result_to_json(r).dump() + "\n";
-      write_text_atomic(dir + "/results.jsonl", lines);
+      if (dist::world().rank == 0) {
+        make_dirs(dir);
+        std::string lines;
+        for (const auto& r : results) lines += sim::result_to_json(r).dump() + "\n";
+        write_text_atomic(dir + "/results.jsonl", lines);
+      }
       json scores = json::array(), types = json::object();
       for (const auto& r : results) scores.push_back(std::round(r.metrics.score * 1e4) / 1e4);
       for (const auto& ty : s.types) types[ty.type] = std::round(ty.score * 100) / 100;
@@ -196,7 +202,11 @@ int run_sweep(const SweepOptions& o) {
   TDDM_CHECK(o.only_cell < int(cells.size()), "sweep: --cell ", o.only_cell, " but the grid has ", cells.size(), " cells");
   const std::vector<EvalTarget> targets = resolve_eval_targets(o.eval, o.splits_dir);
   const std::string ledger_path = o.out + "/ledger.jsonl", runs_dir = o.out + "/runs";
-  if (!o.dry_run) repair_ledger(ledger_path);  // a dry run writes nothing
+  // Under MPI every rank runs every job together (training and evaluation are split over the ranks
+  // inside); rank 0 alone writes the ledger, the reports and the progress lines.
+  const bool writer = dist::world().rank == 0;
+  if (!o.dry_run && writer) repair_ledger(ledger_path);  // a dry run writes nothing
+  dist::barrier();
   std::vector<json> ledger = read_ledger(ledger_path);
 
   std::vector<Job> todo;
@@ -207,10 +217,13 @@ int run_sweep(const SweepOptions& o) {
       if (!in_ledger(ledger, j.eval_key)) todo.push_back(std::move(j));
     }
   }
-  for (size_t c = 0; c < cells.size(); ++c) std::printf("cell %zu: %s\n", c, cells[c].name.c_str());
-  print_projection(todo, ledger, targets, o, runs_dir);
+  if (writer) {
+    for (size_t c = 0; c < cells.size(); ++c) std::printf("cell %zu: %s\n", c, cells[c].name.c_str());
+    print_projection(todo, ledger, targets, o, runs_dir);
+  }
   if (o.dry_run) return 0;
-  make_dirs(o.out);
+  if (writer) make_dirs(o.out);
+  dist::barrier();
 
   const std::string commit = current_commit();
   Timer wall;
@@ -224,8 +237,9 @@ int run_sweep(const SweepOptions& o) {
                  {"config", cell.config},    {"modes", o.modes}};
     const double train_s = ensure_model(j, run_dir, o, line);
     if (train_s < 0) {
-      std::printf("sweep: training of cell %zu seed %llu stopped early (checkpoint in %s); rerun to continue\n", j.cell,
-                  (unsigned long long)j.seed, run_dir.c_str());
+      if (writer)
+        std::printf("sweep: training of cell %zu seed %llu stopped early (checkpoint in %s); rerun to continue\n",
+                    j.cell, (unsigned long long)j.seed, run_dir.c_str());
       break;
     }
     double eval_s = 0;
@@ -235,9 +249,10 @@ int run_sweep(const SweepOptions& o) {
     line["train_seconds"] = train_s;
     line["eval_seconds"] = eval_s;
     line["eval_units"] = units;
-    append_ledger(ledger_path, line);
     ledger.push_back(line);
     ++appended;
+    if (!writer) continue;
+    append_ledger(ledger_path, line);
     write_report(ledger, cells, o.baseline, o.out);
     const double done = wall.seconds(), eta = done / appended * double(todo.size() - size_t(appended));
     std::printf("sweep [%d/%zu] %s seed %llu: train %.0f s, eval %.0f s; elapsed %s, eta %s\n", appended, todo.size(),
@@ -245,7 +260,8 @@ int run_sweep(const SweepOptions& o) {
                 format_duration(eta).c_str());
     std::fflush(stdout);
   }
-  write_report(ledger, cells, o.baseline, o.out);
+  if (writer) write_report(ledger, cells, o.baseline, o.out);
+  dist::barrier();  // the ledger is whole before any rank returns
   return appended;
 }
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """tddm under mpirun (issue 19): K ranks train the same bits as one process with the same shard count
 (K = 1, 2, 4 at 8 shards), resume under another K, sharded simulation gives the one-process summary, a
-rank that cannot take its share or is killed ends the whole job with tddm's own line.
+sweep under mpirun writes the one-process ledger once, a rank that cannot take its share or is killed
+ends the whole job with tddm's own line.
 
     test_mpi.py BUILD/tddm            (exit 77 = skipped: no mpirun)
 """
@@ -106,6 +107,34 @@ for k in (0, 2):
         results = [{key: v for key, v in json.loads(line).items() if key not in TIMING} for line in f]
     sim[k] = (summary, results)
 check(sim[0] == sim[2], "2 ranks simulate: the same summary (score, intervals, types) and per-scenario results")
+
+# ---- a sweep under mpirun: the ledger of one process, written once ----
+four = f"{TMP}/four"
+r = run(0, ["generate", "--out", four, "--scenarios", "4", "--seed", "5", "--jobs", "1"])
+check(r.returncode == 0, "4 scenarios to sweep on", r.stderr.strip()[-300:])
+with open(os.path.join(ROOT, "configs/train/tiny.json")) as f:
+    base = json.load(f)
+base["model"] = os.path.join(ROOT, "configs/model/tiny.json")
+base["data"]["cache"] = f"{TMP}/cache"
+base.update({"steps": 8, "shards": 8, "threads": 1, "log": {"every": 4, "val_every": 8, "checkpoint_every": 8,
+                                                            "progress": False}})
+with open(f"{TMP}/sweep_base.json", "w") as f:
+    json.dump(base, f)
+ledgers = {}
+for k in (0, 2):
+    out = f"{TMP}/sweep{k}"
+    r = run(k, ["sweep", "--config", f"{TMP}/sweep_base.json", "--grid", "inference.cfg_scale=1.0,1.5", "--seeds", "1",
+                "--eval", f"{four}/scenarios.h5", "--out", out, "--jobs", "1", "--quiet"], timeout=600)
+    check(r.returncode == 0, f"sweep with {k or 1} process(es)", r.stderr.strip()[-300:])
+    if r.returncode == 0:
+        check(r.stdout.count("ledger lines appended") == 1, f"sweep with {k or 1} process(es): one final line")
+        with open(f"{out}/ledger.jsonl") as f:
+            lines = [json.loads(line) for line in f if line.strip()]
+        ledgers[k] = [{key: v for key, v in l.items() if key not in ("train_seconds", "eval_seconds", "trained", "resumed",
+                                                                      "samples_per_s")} for l in lines]
+if len(ledgers) == 2:
+    check(len(ledgers[2]) == 2, "2 ranks: one ledger line per cell, not one per rank", f"{len(ledgers[2])} lines")
+    check(ledgers[0] == ledgers[2], "2 ranks: the ledger of one process (scores per scenario and mode, bit for bit)")
 
 # ---- a killed rank ends the job, with tddm's own line, and the checkpoint stays valid ----
 kill_dir = f"{TMP}/killed"
