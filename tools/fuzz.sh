@@ -75,7 +75,7 @@ last=$(grep -E '^#[0-9]+' "$LOG" | tail -1)
 # status lines give the executions so far ("#N: ...") and the time ("time: Ts").
 if [ "$execs" = 0 ] && [ -n "$last" ]; then
   execs=$(echo "$last" | grep -oE '^#[0-9]+' | tr -d '#')
-  t=$(echo "$last" | grep -oE 'time: [0-9]+' | grep -oE '[0-9]+' || echo 0)
+  t=$(echo "$last" | grep -oE ' time: [0-9]+' | grep -oE '[0-9]+' | head -1 || echo 0)
   secs=$(( t > 0 ? execs / t : 0 ))
 fi
 cov=$(echo "$last" | grep -o 'cov: [0-9]*' | grep -o '[0-9]*' || echo '?')

@@ -45,10 +45,16 @@ def stacks(text):
     return out
 
 
+# Frames that decide nothing: the C and C++ runtimes run on behalf of whoever called them (a memcpy
+# in libc, a std::vector's allocation inlined from a libstdc++ header), so the next frame decides.
+RUNTIME_FRAME = re.compile(r"/(?:libc|libm|libstdc\+\+|libgcc_s|ld-linux[^/]*)\.so|/usr/include/|/usr/lib/gcc/|"
+                           r"/usr/bin/\.\./lib/gcc/|\bcsu/|\bsysdeps/")  # glibc's own sources are relative paths
+
+
 def owner(stack, binary):
-    """'ours', the library's file name, or None when every frame is the sanitizer's."""
+    """'ours', the library's file name, or None when every frame is the sanitizer's or the runtime's."""
     for frame in stack:
-        if SANITIZER_FRAME.search(frame):
+        if SANITIZER_FRAME.search(frame) or RUNTIME_FRAME.search(frame):
             continue
         if binary in frame or "/work/" in frame or " in tddm::" in frame:
             return "ours"

@@ -294,9 +294,13 @@ std::vector<T> read(const Location& loc, const std::string& name, Dims* dims_out
   check_class<T>(loc, name, ds.id());
   Dims dims = dataset_dims(loc, name, ds.id());
   std::vector<T> out(checked_count(loc, name, dims, sizeof(T)));
-  if (!out.empty() && !dims.empty()) read_rows_guarded(ds.id(), native_type<T>(), dims, 0, dims[0], out.data(), loc.where(name));
-  else if (!out.empty() && H5Dread(ds.id(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
-    fail(loc.where(name), ": read failed (corrupt or truncated data)");
+  if (!out.empty() && !dims.empty()) {
+    read_rows_guarded(ds.id(), native_type<T>(), dims, 0, dims[0], out.data(), loc.where(name));
+  } else if (!out.empty()) {  // a scalar
+    check_compact_storage(ds.id(), loc.where(name));
+    if (H5Dread(ds.id(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
+      fail(loc.where(name), ": read failed (corrupt or truncated data)");
+  }
   if (dims_out) *dims_out = dims;
   return out;
 }
@@ -326,9 +330,12 @@ std::vector<std::string> read_strings(const Location& loc, const std::string& na
     if (!ok) fail(loc.where(name), ": read failed (corrupt or truncated data)");
   } else {
     std::vector<char> buf(n * width);
-    if (!dims.empty()) read_rows_guarded(ds.id(), ftype.id(), dims, 0, dims[0], buf.data(), loc.where(name));
-    else if (H5Dread(ds.id(), ftype.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
-      fail(loc.where(name), ": read failed");
+    if (!dims.empty()) {
+      read_rows_guarded(ds.id(), ftype.id(), dims, 0, dims[0], buf.data(), loc.where(name));
+    } else {  // a scalar
+      check_compact_storage(ds.id(), loc.where(name));
+      if (H5Dread(ds.id(), ftype.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0) fail(loc.where(name), ": read failed");
+    }
     for (size_t i = 0; i < n; ++i) out[i] = std::string(buf.data() + i * width, strnlen(buf.data() + i * width, width));
   }
   return out;

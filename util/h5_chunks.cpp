@@ -140,10 +140,24 @@ void read_rows_hdf5(hid_t dataset, hid_t mem_type, const Dims& dims, const Chunk
   read_rows_hdf5(dataset, mem_type, dims, row0, n, out, where);
 }
 
+void check_compact_storage(hid_t dataset, const std::string& where) {
+  Handle dcpl(H5Dget_create_plist(dataset), Handle::Kind::Plist);
+  if (!dcpl.valid() || H5Pget_layout(dcpl.id()) != H5D_COMPACT) return;
+  Handle type(H5Dget_type(dataset), Handle::Kind::Datatype), space(H5Dget_space(dataset), Handle::Kind::Dataspace);
+  if (!type.valid() || !space.valid()) fail(where, ": cannot read the datatype or dataspace (corrupt header?)");
+  if (H5Tis_variable_str(type.id()) > 0 || H5Tget_class(type.id()) == H5T_VLEN) return;  // sizes live in the heap
+  const hssize_t n = H5Sget_simple_extent_npoints(space.id());
+  const size_t elem = H5Tget_size(type.id());
+  const hsize_t stored = H5Dget_storage_size(dataset);
+  if (n < 0 || double(stored) != double(n) * double(elem))
+    fail(where, ": compact data of ", stored, " bytes for ", n, " elements of ", elem, " bytes (corrupt header?)");
+}
+
 void read_rows_hdf5(hid_t dataset, hid_t mem_type, const Dims& dims, hsize_t row0, hsize_t n, void* out,
                     const std::string& where) {
   check_rows(dims, row0, n, where);
   if (n == 0) return;
+  check_compact_storage(dataset, where);
   Dims start(dims.size(), 0), count = dims;
   start[0] = row0, count[0] = n;
   Handle fspace(H5Dget_space(dataset), Handle::Kind::Dataspace);

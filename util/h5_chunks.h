@@ -54,6 +54,12 @@ void read_rows_guarded(hid_t dataset, hid_t mem_type, const Dims& dims, const Ch
 // The same, for a one-off read: the layout looked up, no cache kept.
 void read_rows_guarded(hid_t dataset, hid_t mem_type, const Dims& dims, hsize_t row0, hsize_t n, void* out,
                        const std::string& where);
+// A compact dataset (data inside its object header) whose stored size is not its elements x element
+// size is refused: libhdf5 1.10.8 copies from the compact buffer whatever its size, and from a null
+// one when the size is 0 (the scenes fuzzer's SEGV of 2026-12-24). Other layouts pass; every H5Dread
+// of ours goes through here first.
+void check_compact_storage(hid_t dataset, const std::string& where);
+
 // The same rows through H5Dread: HDF5's own filters and type conversion, for any layout. A
 // verifiable layout has every chunk of the rows decoded here first, so that a chunk whose size does
 // not match its rows is our error, not a read past libhdf5's buffer (it trusts the chunk index).

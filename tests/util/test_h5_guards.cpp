@@ -187,6 +187,31 @@ TEST_F(H5Chunks, RowsBeyondTheDeclaredMaximumAreRefused) {
   EXPECT_NE(err.find("'rows': dimension 0 is 65536, more than its declared maximum 12345"), std::string::npos) << err;
 }
 
+// Compact datasets hold their data in the object header; a damaged one declaring no bytes made
+// libhdf5 copy from a null buffer (tests/fuzz/regressions/scenes/compact-data-of-no-bytes.h5).
+// Whole ones read as before, rows and scalars.
+TEST_F(H5Chunks, CompactDatasetsReadAndTheirStoredSizeIsChecked) {
+  {
+    hid_t f = H5Fcreate(path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_layout(dcpl, H5D_COMPACT);
+    const hsize_t dims[2] = {4, 3};
+    hid_t space = H5Screate_simple(2, dims, nullptr), scalar = H5Screate(H5S_SCALAR);
+    hid_t rows = H5Dcreate2(f, "rows", H5T_NATIVE_FLOAT, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    hid_t one = H5Dcreate2(f, "one", H5T_NATIVE_DOUBLE, scalar, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    const std::vector<float> v = ramp(12);
+    const double x = 2.5;
+    H5Dwrite(rows, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+    H5Dwrite(one, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, &x);
+    H5Dclose(rows), H5Dclose(one), H5Sclose(space), H5Sclose(scalar), H5Pclose(dcpl), H5Fclose(f);
+  }
+  h5::File f = h5::File::open_read(path_);
+  EXPECT_EQ(h5::read<float>(f.root(), "rows"), ramp(12));
+  EXPECT_EQ(h5::read<double>(f.root(), "one"), std::vector<double>{2.5});
+  h5::Handle ds(H5Dopen2(f.id(), "rows", H5P_DEFAULT), h5::Handle::Kind::Dataset);
+  EXPECT_NO_THROW(h5::check_compact_storage(ds.id(), "probe"));
+}
+
 TEST_F(H5Chunks, FilesWeWriteCarryHeaderChecksums) {
   // Superblock version 2 or 3 (HDF5 1.8's format) has a checksum, and so do its object headers.
   std::ifstream in(path_, std::ios::binary);
