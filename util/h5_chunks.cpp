@@ -118,7 +118,6 @@ void check_rows(const Dims& dims, hsize_t row0, hsize_t n, const std::string& wh
   if (row0 > rows || n > rows - row0) fail(where, ": rows [", row0, ", ", row0 + n, ") out of range (", rows, " rows)");
 }
 
-
 // Decodes (and drops) every chunk of rows [row0, row0 + n) in the file's own type: decode_chunk
 // checks the stored and decoded sizes against the rows, which HDF5's conversion path does not.
 void verify_chunks(hid_t dataset, const ChunkLayout& layout, const Dims& dims, hsize_t row0, hsize_t n,
