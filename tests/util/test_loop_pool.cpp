@@ -35,8 +35,14 @@ TEST(LoopPool, RunsEveryIndexExactlyOnce) {
     for (int64_t blocks : {2, 5, 64})
       for (int threads : {2, 3, 4}) {
         Counts c(n);
-        const bool ran = LoopPool::get().run(n, std::min(n, blocks), threads, count_block, &c);
-        ASSERT_TRUE(ran) << "the pool refused a loop with nobody else using it";
+        // A loop that stalls (the OS took a worker off its core: the suite shares the machine) backs
+        // the pool off for 50 ms by design, and the next loop is refused; refused ones run nothing.
+        bool ran = false;
+        for (int tries = 0; !ran && tries < 20; ++tries) {
+          if (tries > 0) settle();
+          ran = LoopPool::get().run(n, std::min(n, blocks), threads, count_block, &c);
+        }
+        ASSERT_TRUE(ran) << "the pool refused a loop 20 times in a row with nobody else using it";
         for (int64_t i = 0; i < n; ++i) ASSERT_EQ(c.hits[size_t(i)].load(), 1) << "n " << n << " blocks " << blocks << " index " << i;
       }
 }
