@@ -377,23 +377,28 @@ def convert_lights_and_stops(path, scene, lanes, key_to_id, T):
 
 
 def route_from_log(ego, lanes):
-    """Lane ids the rear axle runs along (inside the lane polygon, heading within 60 deg), first visits in order."""
+    """Lane ids the rear axle runs along (inside the lane polygon, heading within 60 deg), first visits in order.
+
+    Per frame, the lane of least cost (distance to its centreline, + 100 outside its polygon; only
+    lanes within 3 m of their bounding box, heading within 60 deg, and inside or within 3 m), the
+    lowest index on ties. Lanes are taken one at a time against all frames at once."""
+    xy, h = ego[:, :2], ego[:, 2]
+    cost = np.full((len(ego), len(lanes)), np.inf)
+    for i, lane in enumerate(lanes):
+        lo, hi = lane["polygon"].min(axis=0), lane["polygon"].max(axis=0)
+        near = np.nonzero((lo[0] - 3 <= xy[:, 0]) & (xy[:, 0] <= hi[0] + 3) &
+                          (lo[1] - 3 <= xy[:, 1]) & (xy[:, 1] <= hi[1] + 3))[0]
+        if len(near) == 0:
+            continue
+        dist, heading = project(xy[near], lane["center"])
+        inside = points_in_polygon(xy[near], lane["polygon"])
+        ok = (np.abs(wrap(h[near] - heading)) <= np.pi / 3) & (inside | (dist < 3.0))
+        cost[near[ok], i] = (dist + np.where(inside, 0, 100))[ok]
     route = []
-    boxes = np.array([np.r_[l["polygon"].min(axis=0), l["polygon"].max(axis=0)] for l in lanes])
-    for x, y, h in ego[:, :3]:
-        p = np.array([[x, y]])
-        near = np.nonzero((boxes[:, 0] - 3 <= x) & (x <= boxes[:, 2] + 3) & (boxes[:, 1] - 3 <= y) & (y <= boxes[:, 3] + 3))[0]
-        best, best_cost = None, np.inf
-        for i in near:
-            dist, heading = project(p, lanes[i]["center"])
-            if abs(wrap(h - heading[0])) > np.pi / 3:
-                continue
-            inside = points_in_polygon(p, lanes[i]["polygon"])[0]
-            cost = dist[0] + (0 if inside else 100)
-            if (inside or dist[0] < 3.0) and cost < best_cost:
-                best, best_cost = lanes[i]["id"], cost
-        if best is not None and best not in route:
-            route.append(best)
+    for row in cost:
+        i = int(np.argmin(row))
+        if np.isfinite(row[i]) and lanes[i]["id"] not in route:
+            route.append(lanes[i]["id"])
     return route
 
 
