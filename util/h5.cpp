@@ -180,6 +180,7 @@ hid_t native_type() {
 
 Handle open_dataset(const Location& loc, const std::string& name) {
   if (!exists(loc, name)) fail(loc.where(name), ": dataset missing");
+  check_dataset_header(loc, name);
   hid_t id = H5Dopen2(loc.id(), name.c_str(), H5P_DEFAULT);
   if (id < 0) fail(loc.where(name), ": cannot open dataset");
   return Handle(id, Handle::Kind::Dataset);

@@ -2,8 +2,9 @@
 // 1.8's format (what File::create writes) have version-2 headers with checksums, which HDF5
 // verifies itself; version-1 headers (HDF5's default "earliest" format, h5py's too) have none, and
 // libhdf5 1.10.8 reads past an attribute message whose declared name, datatype or dataspace sizes
-// exceed the message (docs/reliability.md). Layouts: HDF5 File Format Specification, sections
-// IV.A.1.a (version-1 object header) and IV.A.2.m (attribute message).
+// exceed the message, and divides by a chunk dimension of 0 when it opens a dataset whose layout
+// message declares one (docs/reliability.md). Layouts: HDF5 File Format Specification, sections
+// IV.A.1.a (version-1 object header), IV.A.2.i (data layout message) and IV.A.2.m (attribute message).
 #include "util/h5_headers.h"
 
 #include <cstring>
@@ -15,7 +16,7 @@ namespace tddm::h5 {
 
 namespace {
 
-constexpr uint16_t kContinuation = 0x10, kAttribute = 0x0C;
+constexpr uint16_t kContinuation = 0x10, kAttribute = 0x0C, kLayout = 0x08;
 constexpr uint64_t kMaxHeaderBytes = uint64_t(64) << 20;
 
 uint64_t little_endian(const uint8_t* p, size_t n) {
@@ -83,22 +84,42 @@ void check_attribute(const uint8_t* m, size_t size, size_t lengths, const std::s
     damaged(elements, " values of ", type_size, " bytes in ", size - data_at, " bytes of data");
 }
 
-}  // namespace
+// A chunked layout's chunk dimensions: each at least 1 and inside the message (versions 1-3; HDF5
+// divides the dataset's dimensions by them when it opens the dataset).
+void check_layout(const uint8_t* m, size_t size, size_t offsets, const std::string& where, uint64_t at) {
+  auto damaged = [&](auto&&... why) { fail(where, ": damaged data layout message at byte ", at, " (", why..., ")"); };
+  if (size < 2) damaged(size, " bytes");
+  const unsigned version = m[0];
+  size_t ndims = 0, dims_at = 0;
+  if (version == 1 || version == 2) {  // version, dimensionality, class, 5 reserved, address unless compact
+    if (size < 8) damaged(size, " bytes");
+    if (m[2] != 2) return;
+    ndims = m[1], dims_at = 8 + offsets;
+  } else if (version == 3) {  // version, class, then for chunked: dimensionality, address, dimensions
+    if (m[1] != 2) return;
+    if (size < 3) damaged(size, " bytes");
+    ndims = m[2], dims_at = 3 + offsets;
+  } else {
+    return;  // version 4 lives in checksummed headers only
+  }
+  if (ndims < 1 || ndims > 33) damaged(ndims, " chunk dimensions");
+  if (dims_at + 4 * ndims > size) damaged(ndims, " chunk dimensions in ", size, " bytes");
+  for (size_t d = 0; d < ndims; ++d)
+    if (little_endian(m + dims_at + 4 * d, 4) == 0) damaged("chunk dimension ", d, " is 0");
+}
 
-void check_attribute_messages(const Location& loc) {
-  const std::string& path = loc.file();
-  const std::string where = loc.path().empty() ? path : cat(path, ": '", loc.path(), "'");
-  H5O_info_t info;
-  if (H5Oget_info2(loc.id(), &info, H5O_INFO_BASIC) < 0) fail(where, ": cannot read the object header (damaged file?)");
+// Walks the messages of the version-1 object header at `addr` (continuation blocks included) and
+// checks the attribute and layout messages in it; a version-2 header is left to its checksum.
+void check_header_at(const std::string& path, uint64_t addr, const std::string& where) {
   uint8_t prefix[16];
-  if (!read_file_bytes(path, info.addr, prefix, sizeof(prefix))) return;  // HDF5 read it: not ours to judge
+  if (!read_file_bytes(path, addr, prefix, sizeof(prefix))) return;  // HDF5 read it: not ours to judge
   if (prefix[0] != 1) return;  // "OHDR": a version-2 header, checksummed
   const std::optional<Sizes> found = superblock_sizes(path, where);
   if (!found) return;
   const Sizes sizes = *found;
   const size_t messages = little_endian(prefix + 2, 2);
   // Blocks of messages: the header's own (after its 16-byte prefix), then continuation blocks.
-  std::vector<std::pair<uint64_t, uint64_t>> blocks{{info.addr + 16, little_endian(prefix + 8, 4)}};
+  std::vector<std::pair<uint64_t, uint64_t>> blocks{{addr + 16, little_endian(prefix + 8, 4)}};
   size_t seen = 0;
   uint64_t total = 0;  // bytes of header read so far: HDF5 objects' headers are a few kB
   std::vector<uint8_t> block;
@@ -118,6 +139,7 @@ void check_attribute_messages(const Location& loc) {
       const uint8_t* data = &block[off + 8];
       const bool shared = block[off + 4] & 0x02;  // the message body is a reference, not an attribute
       if (type == kAttribute && !shared) check_attribute(data, size, sizes.lengths, where, start + off);
+      if (type == kLayout) check_layout(data, size, sizes.offsets, where, start + off);
       if (type == kContinuation) {
         if (size < sizes.offsets + sizes.lengths) fail(where, ": damaged object header (continuation message)");
         blocks.emplace_back(little_endian(data, sizes.offsets), little_endian(data + sizes.offsets, sizes.lengths));
@@ -125,6 +147,22 @@ void check_attribute_messages(const Location& loc) {
       off += 8 + size;
     }
   }
+}
+
+}  // namespace
+
+void check_attribute_messages(const Location& loc) {
+  const std::string where = loc.path().empty() ? loc.file() : cat(loc.file(), ": '", loc.path(), "'");
+  H5O_info_t info;
+  if (H5Oget_info2(loc.id(), &info, H5O_INFO_BASIC) < 0) fail(where, ": cannot read the object header (damaged file?)");
+  check_header_at(loc.file(), info.addr, where);
+}
+
+void check_dataset_header(const Location& loc, const std::string& name) {
+  H5O_info_t info;
+  if (H5Oget_info_by_name2(loc.id(), name.c_str(), &info, H5O_INFO_BASIC, H5P_DEFAULT) < 0)
+    fail(loc.where(name), ": cannot read the object header (damaged file?)");
+  check_header_at(loc.file(), info.addr, loc.where(name));
 }
 
 }  // namespace tddm::h5

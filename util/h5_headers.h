@@ -8,5 +8,9 @@ namespace tddm::h5 {
 // Throws, naming the file and object, when a version-1 object header holds an attribute message
 // whose parts do not fit in it; version-2 headers are left to HDF5's checksum.
 void check_attribute_messages(const Location& loc);
+// The same for dataset `name` of `loc` before it is opened, its data layout message included: a
+// chunk dimension of 0 (or one outside the message) is refused, where libhdf5 1.10.8 would divide
+// by it in H5Dopen2 (SIGFPE).
+void check_dataset_header(const Location& loc, const std::string& name);
 
 }  // namespace tddm::h5

@@ -212,6 +212,35 @@ TEST_F(H5Chunks, CompactDatasetsReadAndTheirStoredSizeIsChecked) {
   EXPECT_NO_THROW(h5::check_compact_storage(ds.id(), "probe"));
 }
 
+// The scenarios fuzzer's SIGFPE of 2026-12-24: a layout message declaring a chunk dimension of 0
+// made libhdf5 1.10.8 divide by it inside H5Dopen2 (H5D__chunk_set_info).
+TEST_F(H5Chunks, AChunkDimensionOfZeroIsRefusedBeforeHdf5OpensTheDataset) {
+  {  // HDF5's default format: a version-1 object header with a version-3 layout message
+    hid_t f = H5Fcreate(path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    const hsize_t dims[2] = {100, 6}, chunk[2] = {7, 6};
+    hid_t space = H5Screate_simple(2, dims, nullptr), dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_chunk(dcpl, 2, chunk);
+    hid_t ds = H5Dcreate2(f, "rows", H5T_NATIVE_FLOAT, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    H5Dclose(ds), H5Pclose(dcpl), H5Sclose(space), H5Fclose(f);
+  }
+  {
+    h5::File f = h5::File::open_read(path_);
+    EXPECT_EQ(h5::shape(f.root(), "rows"), (h5::Dims{100, 6}));  // the walk accepts a whole layout
+  }
+  std::ifstream in(path_, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.close();
+  const std::string dims("\x07\x00\x00\x00\x06\x00\x00\x00\x04\x00\x00\x00", 12);  // chunk 7 x 6 of 4-byte floats
+  const size_t at = bytes.find(dims);
+  ASSERT_NE(at, std::string::npos);
+  ASSERT_EQ(bytes.find(dims, at + 1), std::string::npos);
+  overwrite(path_, at, std::string(1, '\0'));
+  h5::File f = h5::File::open_read(path_);
+  const std::string err = error_of([&] { h5::shape(f.root(), "rows"); });
+  EXPECT_NE(err.find("'rows': damaged data layout message at byte"), std::string::npos) << err;
+  EXPECT_NE(err.find("chunk dimension 0 is 0"), std::string::npos) << err;
+}
+
 TEST_F(H5Chunks, FilesWeWriteCarryHeaderChecksums) {
   // Superblock version 2 or 3 (HDF5 1.8's format) has a checksum, and so do its object headers.
   std::ifstream in(path_, std::ios::binary);
