@@ -275,8 +275,9 @@ Anchors Anchors::load(const std::string& path) {
              " anchors, outside [1, ", kMaxAnchors, "]");
   a.metres = h5::read<float>(root, "anchors");
   a.k = int(dims[0]);
+  // Its shape too, before the read (the anchors fuzzer: a 'sizes' of 1.6 G entries was read whole).
+  h5::expect_shape(root, "sizes", {dims[0]});
   a.sizes = h5::read<int64_t>(root, "sizes");
-  TDDM_CHECK(int(a.sizes.size()) == a.k, path, ": dataset 'sizes' has ", a.sizes.size(), " entries for ", a.k, " anchors");
   for (float v : a.metres) TDDM_CHECK(std::isfinite(v), path, ": dataset 'anchors' holds a non-finite value");
   a.inertia = h5::attr_double(root, "inertia");
   a.iterations = int(h5::attr_int(root, "iterations"));

@@ -47,18 +47,20 @@ void load_checkpoint(const std::string& path, nn::TddmModel& model, std::vector<
   TDDM_CHECK(h5::has_attr(root, "format") && h5::attr_string(root, "format") == "tddm.checkpoint", path,
              ": not a tddm checkpoint");
   auto& store = model.params().store();
+  // Every shape is checked before its dataset is read: a damaged header's count must not allocate.
+  const hsize_t count = hsize_t(store.count()), numel = hsize_t(store.numel());
+  h5::expect_shape(root, "param_names", {count});
+  h5::expect_shape(root, "param_sizes", {count});
   const auto names = h5::read_strings(root, "param_names");
   const auto sizes = h5::read<int64_t>(root, "param_sizes");
-  TDDM_CHECK(int(names.size()) == store.count(), path, ": ", names.size(), " parameters stored, the model has ", store.count());
   for (int i = 0; i < store.count(); ++i) {
     const auto& e = store.entry(i);
     TDDM_CHECK(names[i] == e.name && sizes[i] == e.shape.numel(), path, ": parameter ", i, " is '", names[i], "' (",
                sizes[i], " values), the model expects '", e.name, "' (", e.shape.numel(), ")");
   }
   auto read_flat = [&](const char* key, std::vector<float>& dst) {
+    h5::expect_shape(root, key, {numel});
     dst = h5::read<float>(root, key);
-    TDDM_CHECK(int64_t(dst.size()) == store.numel(), path, ": dataset '", key, "' has ", dst.size(), " values, expected ",
-               store.numel());
     // Training never writes a non-finite value (a non-finite step is skipped), so one here is corruption.
     for (int i = 0; i < store.count(); ++i) {
       const auto& e = store.entry(i);
@@ -78,8 +80,8 @@ void load_checkpoint(const std::string& path, nn::TddmModel& model, std::vector<
   state.elapsed_s = h5::attr_double(root, "elapsed_s");
   state.loader.epoch = h5::attr_int(root, "loader_epoch");
   state.loader.position = h5::attr_int(root, "loader_position");
+  h5::expect_shape(root, "running", {6});
   const std::vector<double> sums = h5::read<double>(root, "running");
-  TDDM_CHECK(sums.size() == 6, path, ": dataset 'running' must hold 6 sums");
   state.running.set_sums(sums);
   state.running.count = h5::attr_int(root, "running_count");
   TDDM_CHECK(state.step >= 0 && state.samples >= 0 && state.skipped >= 0 && adam.steps() >= 0 && state.running.count >= 0 &&

@@ -230,6 +230,11 @@ void check_class(const Location& loc, const std::string& name, hid_t ds) {
   const bool want_float = std::is_floating_point_v<T>;
   if (want_float && cls != H5T_FLOAT) fail(loc.where(name), ": expected floating-point data, found ", dtype_name(loc, name));
   if (!want_float && cls != H5T_INTEGER) fail(loc.where(name), ": expected integer data, found ", dtype_name(loc, name));
+  // A damaged datatype message can declare numbers of gigabytes; HDF5 would size its conversion
+  // buffer by it (the anchors fuzzer's 4 GB allocations of 2026-12-24).
+  const size_t size = H5Tget_size(type.id());
+  if (size != 1 && size != 2 && size != 4 && size != 8)
+    fail(loc.where(name), ": elements of ", size, " bytes (numbers are 1, 2, 4 or 8; corrupt header?)");
 }
 
 }  // namespace
@@ -270,6 +275,19 @@ void write_strings(const Location& loc, const std::string& name, const std::vect
   for (size_t i = 0; i < values.size(); ++i) std::memcpy(buf.data() + i * width, values[i].data(), values[i].size());
   if (!values.empty() && H5Dwrite(ds.id(), type.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
     fail(loc.where(name), ": write failed");
+}
+
+namespace {
+std::string dims_text(const Dims& d) {
+  std::string s = "[";
+  for (size_t i = 0; i < d.size(); ++i) s += cat(i ? ", " : "", d[i]);
+  return s + "]";
+}
+}  // namespace
+
+void expect_shape(const Location& loc, const std::string& name, const Dims& expected) {
+  const Dims got = shape(loc, name);
+  if (got != expected) fail(loc.where(name), ": has shape ", dims_text(got), ", expected ", dims_text(expected));
 }
 
 Dims shape(const Location& loc, const std::string& name) {

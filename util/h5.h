@@ -108,6 +108,9 @@ void write_strings(const Location& loc, const std::string& name, const std::vect
 
 // Shape of a dataset; throws naming it if absent.
 Dims shape(const Location& loc, const std::string& name);
+// Refuses dataset `name` unless its shape is `expected` (checked before a whole read, so that a
+// damaged header's count is an error, not an allocation): "...: 'name' has shape [a, b], expected [c]".
+void expect_shape(const Location& loc, const std::string& name, const Dims& expected);
 // The dataset's element class as text ("float32", "int64", "uint8", "string", ...).
 std::string dtype_name(const Location& loc, const std::string& name);
 
