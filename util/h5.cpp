@@ -331,8 +331,13 @@ std::vector<std::string> read_strings(const Location& loc, const std::string& na
   Dims dims = dataset_dims(loc, name, ds.id());
   const bool variable = H5Tis_variable_str(ftype.id()) > 0;
   const size_t width = variable ? 0 : H5Tget_size(ftype.id());
-  // Each string costs its std::string, its pointer and (fixed width) its bytes before any is filled.
-  const size_t n = checked_count(loc, name, dims, double(sizeof(std::string) + sizeof(char*) + width));
+  // Our strings are ids and names; a wider fixed width is a damaged datatype (the checkpoint
+  // fuzzer's 21 GB of parameter names).
+  constexpr size_t kMaxWidth = size_t(1) << 20;
+  if (width > kMaxWidth) fail(loc.where(name), ": strings of ", width, " bytes each (more than 1 MiB; corrupt header?)");
+  // Each string costs its std::string, its pointer and (fixed width) its bytes twice, in the read
+  // buffer and in the string, before any is filled.
+  const size_t n = checked_count(loc, name, dims, double(sizeof(std::string) + sizeof(char*) + 2 * width));
   std::vector<std::string> out(n);
   if (n == 0) return out;
   if (variable) {
