@@ -15,11 +15,6 @@ size_t product(const h5::Dims& d) {
   for (auto v : d) n *= v;
   return n;
 }
-std::string shape_text(const h5::Dims& d) {
-  std::string s = "[";
-  for (size_t i = 0; i < d.size(); ++i) s += (i ? ", " : "") + std::to_string(d[i]);
-  return s + "]";
-}
 }  // namespace
 
 AppendTable::AppendTable(const h5::Location& parent, const std::string& name, hid_t type, size_t elem_size,
@@ -107,15 +102,13 @@ Table::Table(const h5::Location& loc, const std::string& name, hid_t type, const
   if (dims_.empty() || trailing != row_shape) {
     std::string want = "[N";
     for (auto d : row_shape) want += ", " + std::to_string(d);
-    fail(where_, ": shape ", shape_text(dims_), ", expected ", want, "]");
+    fail(where_, ": shape ", h5::dims_text(dims_), ", expected ", want, "]");
   }
   row_size_ = product(row_shape);
   layout_ = h5::chunk_layout(ds_.id(), type_, dims_);
 }
 
-void Table::check_rows_fit(hsize_t row0, hsize_t n, size_t elem_bytes) const {
-  const hsize_t rows = dims_.empty() ? 0 : dims_[0];
-  if (row0 > rows || n > rows - row0) fail(where_, ": rows [", row0, ", ", row0 + n, ") out of range (", rows, " rows)");
+void Table::check_rows_fit(hsize_t n, size_t elem_bytes) const {
   const double bytes = double(n) * double(row_size_) * double(elem_bytes), limit = physical_memory_bytes();
   if (bytes > limit)
     fail(where_, ": ", n, " rows (", bytes / 1e9, " GB) are more than this machine's ", limit / 1e9,

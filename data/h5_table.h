@@ -115,7 +115,7 @@ class Table {
                     int64_t* hdf5_ns = nullptr) const;
   template <class T>
   std::vector<T> read(hsize_t row0, hsize_t n) const {
-    check_rows_fit(row0, n, sizeof(T));
+    check_rows_fit(n, sizeof(T));  // the row range: read_raw's check
     std::vector<T> out(n * row_size_);
     read_raw(row0, n, out.data());
     return out;
@@ -123,9 +123,9 @@ class Table {
 
  private:
   Table(const h5::Location& loc, const std::string& name, hid_t type, const char* dtype, const h5::Dims& row_shape);
-  // Rows [row0, row0 + n) exist and their elem_bytes-sized elements fit in this machine's memory:
-  // a damaged header's row count must be a named error before it becomes an allocation.
-  void check_rows_fit(hsize_t row0, hsize_t n, size_t elem_bytes) const;
+  // n rows of elem_bytes-sized elements fit in this machine's memory: a damaged header's row count
+  // must be a named error before it becomes an allocation.
+  void check_rows_fit(hsize_t n, size_t elem_bytes) const;
   h5::Handle ds_;
   hid_t type_ = -1;
   std::string where_;

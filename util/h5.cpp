@@ -213,12 +213,9 @@ size_t checked_count(const Location& loc, const std::string& name, const Dims& d
   double n = 1;
   for (auto d : dims) n *= double(d);
   const double bytes = n * bytes_per_element, limit = physical_memory_bytes();
-  if (bytes > limit) {
-    std::string shape;
-    for (size_t i = 0; i < dims.size(); ++i) shape += cat(i ? ", " : "", dims[i]);
-    fail(loc.where(name), ": declares shape [", shape, "] (", bytes / 1e9, " GB), more than this machine's ",
+  if (bytes > limit)
+    fail(loc.where(name), ": declares shape ", dims_text(dims), " (", bytes / 1e9, " GB), more than this machine's ",
          limit / 1e9, " GB of memory (corrupt header?)");
-  }
   return size_t(n);
 }
 
@@ -277,13 +274,11 @@ void write_strings(const Location& loc, const std::string& name, const std::vect
     fail(loc.where(name), ": write failed");
 }
 
-namespace {
 std::string dims_text(const Dims& d) {
   std::string s = "[";
-  for (size_t i = 0; i < d.size(); ++i) s += cat(i ? ", " : "", d[i]);
+  for (size_t i = 0; i < d.size(); ++i) s += (i ? ", " : "") + std::to_string(d[i]);
   return s + "]";
 }
-}  // namespace
 
 void expect_shape(const Location& loc, const std::string& name, const Dims& expected) {
   const Dims got = shape(loc, name);

@@ -108,6 +108,8 @@ void write_strings(const Location& loc, const std::string& name, const std::vect
 
 // Shape of a dataset; throws naming it if absent.
 Dims shape(const Location& loc, const std::string& name);
+// "[a, b, c]": a shape as errors print it.
+std::string dims_text(const Dims& d);
 // Refuses dataset `name` unless its shape is `expected` (checked before a whole read, so that a
 // damaged header's count is an error, not an allocation): "...: 'name' has shape [a, b], expected [c]".
 void expect_shape(const Location& loc, const std::string& name, const Dims& expected);
