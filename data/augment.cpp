@@ -107,7 +107,7 @@ bool perturb_state(SceneSample& s, const AugmentOptions& opt, Rng& rng) {
   return true;
 }
 
-void retime_speed_by(SceneSample& s, double factor, double accel) {
+bool retime_speed_by(SceneSample& s, double factor, double accel, double decel) {
   float* f = s.ego_agent_future.data();
   float* e = s.ego_current_state.data();
   // The expert's path: origin then the 80 future poses; arc length at each, speeds between them.
@@ -118,40 +118,53 @@ void retime_speed_by(SceneSample& s, double factor, double accel) {
     arc[size_t(k)] = arc[size_t(k - 1)] + std::hypot(p[0] - px, p[1] - py);
     heading[size_t(k)] = heading[size_t(k - 1)] + wrap_angle(p[2] - heading[size_t(k - 1)]);  // unwrapped
   }
-  const double v0 = e[4], gap0 = (factor - 1.0) * v0;        // gap0 <= 0: the new start is slower
-  const double close_s = std::max(0.5, std::abs(gap0) / accel);  // the gap closes linearly over close_s
+  const double v0 = e[4], gap0 = (factor - 1.0) * v0;  // < 0: the new start is slower, > 0: faster
+  const double close_s = std::max(0.5, std::abs(gap0) / (gap0 < 0 ? accel : decel));  // closes linearly
   auto gap = [&](double t) { return gap0 * std::max(0.0, 1.0 - t / close_s); };
+  // A faster start would overrun an expert that slows down to stop (a stop line, a red light, a
+  // queue): such samples keep the expert's timing.
+  if (gap0 > 0)
+    for (int k = 1; k <= kFuture && (k - 1) * kDt < close_s + 1.0; ++k)
+      if ((arc[size_t(k)] - arc[size_t(k - 1)]) / kDt < 0.5 * v0) return false;
   std::array<float, 3 * kFuture> out{};
   double s_new = 0.0, v_prev = std::max(0.0, v0 + gap0);
   size_t seg = 1;
   for (int k = 1; k <= kFuture; ++k) {
     const double v_expert = (arc[size_t(k)] - arc[size_t(k - 1)]) / kDt;
     const double v = std::max(0.0, v_expert + gap(k * kDt));
-    s_new = std::min(s_new + 0.5 * (v_prev + v) * kDt, arc[size_t(k)]);  // never ahead of the expert
+    s_new += 0.5 * (v_prev + v) * kDt;
+    if (gap0 <= 0) s_new = std::min(s_new, arc[size_t(k)]);  // a slower start never leads the expert
     v_prev = v;
+    float* o = &out[size_t(3 * (k - 1))];
+    if (s_new > arc[kFuture]) {  // past the expert's last pose: straight on along its heading
+      const float* last = f + 3 * (kFuture - 1);
+      const double ahead = s_new - arc[kFuture];
+      o[0] = float(last[0] + ahead * std::cos(last[2])), o[1] = float(last[1] + ahead * std::sin(last[2])), o[2] = last[2];
+      continue;
+    }
     while (seg < kFuture && arc[seg] < s_new) ++seg;  // s_new in (arc[seg - 1], arc[seg]]
     const double len = arc[seg] - arc[seg - 1], u = len > 1e-9 ? (s_new - arc[seg - 1]) / len : 1.0;
     // Between the segment's start (the origin or pose seg - 2) and its end (pose seg - 1).
     const double x0 = seg > 1 ? f[3 * (seg - 2)] : 0.0, y0 = seg > 1 ? f[3 * (seg - 2) + 1] : 0.0;
     const float* end = f + 3 * (seg - 1);
-    out[size_t(3 * (k - 1))] = float(x0 + u * (end[0] - x0));
-    out[size_t(3 * (k - 1) + 1)] = float(y0 + u * (end[1] - y0));
-    out[size_t(3 * (k - 1) + 2)] = float(wrap_angle(heading[seg - 1] + u * (heading[seg] - heading[seg - 1])));
+    o[0] = float(x0 + u * (end[0] - x0));
+    o[1] = float(y0 + u * (end[1] - y0));
+    o[2] = float(wrap_angle(heading[seg - 1] + u * (heading[seg] - heading[seg - 1])));
   }
   std::copy(out.begin(), out.end(), f);
-  // The new current state: slower by the factor on the same path (same curvature, so the same
-  // steering), accelerating by the gap's closing rate more than the expert did.
+  // The new current state: the factor's speed on the same path (same curvature, so the same
+  // steering), accelerating (or braking) by the gap's closing rate more than the expert did.
   e[4] = float(std::max(0.0, v0 + gap0)), e[5] = float(e[5] * factor);
-  e[6] = float(e[6] + (gap0 < 0 ? -gap0 / close_s : 0.0)), e[7] = float(e[7] * factor * factor);
+  e[6] = float(e[6] - gap0 / close_s), e[7] = float(e[7] * factor * factor);
   e[9] = float(e[9] * factor);
+  return true;
 }
 
 bool retime_speed(SceneSample& s, const AugmentOptions& opt, Rng& rng) {
   if (opt.speed_retime <= 0) return false;
   const double u = rng.uniform(), factor = rng.uniform(opt.retime_factor[0], opt.retime_factor[1]);
   if (u >= opt.speed_retime || s.ego_current_state[4] < opt.retime_min_speed) return false;
-  retime_speed_by(s, factor, opt.retime_accel);
-  return true;
+  return retime_speed_by(s, factor, opt.retime_accel, opt.retime_decel);
 }
 
 bool drop_speed_limits(SceneSample& s, const AugmentOptions& opt, Rng& rng) {

@@ -15,6 +15,8 @@
 
 namespace tddm::data {
 
+constexpr double kMaxRetimeFactor = 2.0;
+
 struct AugmentOptions {
   bool enabled = false;
   double probability = 0.5;
@@ -25,14 +27,18 @@ struct AugmentOptions {
   // steering, yaw rate) are zeroed, so a model with the ego-state token cannot lean on them alone
   // (the copy-the-past shortcut). Independent of `enabled`; 0 = off (and no draw).
   double state_dropout = 0.0;
-  // Speed re-timing: the probability that a training sample (ego vx >= retime_min_speed) starts slower than
-  // its expert, at vx times a factor drawn from retime_factor, and follows the expert's path with the
-  // expert's speed profile plus a gap that closes at retime_accel m/s^2. In the generated world the
-  // expert's speed is nearly a function of the scene (limits, traffic), so without it a model learns
-  // to ignore its own speed. Independent of `enabled`; 0 = off (and no draw).
+  // Speed re-timing: the probability that a training sample (ego vx >= retime_min_speed) starts at vx
+  // times a factor drawn from retime_factor and follows the expert's path with the expert's speed
+  // profile plus a gap that closes at retime_accel m/s^2 (factor < 1: slower than the expert) or
+  // retime_decel m/s^2 (factor > 1: faster, ending gap^2 / (2 decel) metres ahead). In the generated
+  // world the expert's speed is nearly a function of the scene (limits, traffic), so without it a
+  // model learns to ignore its own speed; with factors below 1 only, it learns that a speed above
+  // the scene's never happens (recorded scenes: experiments/results/realdata.md). Independent of
+  // `enabled`; 0 = off (and no draw).
   double speed_retime = 0.0;
-  std::array<double, 2> retime_factor = {0.0, 1.0};
+  std::array<double, 2> retime_factor = {0.0, 1.0};  // 0 <= low <= high <= kMaxRetimeFactor
   double retime_accel = 1.5;
+  double retime_decel = 3.0;
   double retime_min_speed = 2.0;  // m/s on the current vx: slower samples are not re-timed
   // Speed-limit dropout: the probability that a training sample's limits (lanes and route lanes) are
   // all unknown (0, has_speed_limit 0), as on recorded data without posted limits. 0 = off (no draw).
@@ -88,11 +94,15 @@ RoutePose route_pose(const SceneSample& s);
 bool hide_slow_ego_state(SceneSample& s, double min_speed);
 
 // Speed re-timing (see AugmentOptions::speed_retime): the new future keeps the expert's poses' path
-// (every point on the polyline origin -> future poses) and never runs ahead of the expert along it.
-// Draws twice when speed_retime > 0, never otherwise. Returns whether it re-timed.
+// (every point on the polyline origin -> future poses, continued straight past the last pose). A
+// slower start never runs ahead of the expert along it. Draws twice when speed_retime > 0, never
+// otherwise. Returns whether it re-timed.
 bool retime_speed(SceneSample& s, const AugmentOptions& opt, Rng& rng);
-// The same with a given factor (tests): the ego starts at factor * vx.
-void retime_speed_by(SceneSample& s, double factor, double accel);
+// The same with a given factor (tests): the ego starts at factor * vx; the gap closes at `accel`
+// m/s^2 when factor < 1, at `decel` when factor > 1.
+// Returns false, changing nothing, when a faster start would overrun an expert that slows below half
+// the current speed within the gap's closing time and a second.
+bool retime_speed_by(SceneSample& s, double factor, double accel, double decel = 3.0);
 
 // Speed-limit dropout: one draw when limit_dropout > 0, none otherwise. Returns whether it dropped.
 bool drop_speed_limits(SceneSample& s, const AugmentOptions& opt, Rng& rng);

@@ -13,8 +13,11 @@ Conversion rules (the quirks are those of ../shared/realdata/README.md):
 - the ego ("sdc"): nuScenes positions are its rear axle, Waymo's its box centre (moved back to the
   rear axle); its length and width are taken as the larger and smaller recorded size (nuScenes
   swaps them); rear overhang 0.218 L, wheelbase 0.597 L (the Chrysler Pacifica's proportions);
-  body-frame velocity from the recorded world velocity, acceleration and yaw rate by central
-  differences;
+  body-frame velocity, acceleration and yaw rate from a least-squares line through the past second
+  of recorded world velocities and headings (value and slope at the current frame; no later frame
+  is read): nuScenes' recorded speeds step by up to 1.5 m/s from one frame to the next, and
+  accelerations differenced from them do not predict the next second's speed change (r = 0.03 to
+  0.34 per scene, against 0.98 on the Waymo scene and 0.93 on generated scenes);
 - other tracks: box centres; VEHICLE, PEDESTRIAN, CYCLIST, TRAFFIC_CONE, TRAFFIC_BARRIER mapped to our
   types, anything else a generic object;
 - lanes: every LANE_* feature but bike lanes; boundaries from the per-point widths (Waymo) or by
@@ -207,6 +210,24 @@ def wrap(a):
 
 # ---- the ego, tracks and map ----
 
+KINEMATICS_WINDOW = 11  # frames (1 s) behind and including the current one
+
+
+def causal_line_fit(values):
+    """Per frame t, the least-squares line through values[t - W + 1 .. t] (fewer at the start):
+    its value and slope (per second) at t. values: (T, C); returns two (T, C) arrays."""
+    T = values.shape[0]
+    level, slope = np.array(values, dtype=np.float64), np.zeros_like(values, dtype=np.float64)
+    for t in range(1, T):
+        lo = max(0, t - KINEMATICS_WINDOW + 1)
+        x = (np.arange(lo, t + 1) - t) * DT
+        xc = x - x.mean()
+        b = (xc[:, None] * values[lo:t + 1]).sum(axis=0) / (xc * xc).sum()
+        slope[t] = b
+        level[t] = values[lo:t + 1].mean(axis=0) + b * (0.0 - x.mean())
+    return level, slope
+
+
 def ego_geometry(length, width):
     to_rear = 0.2177 * length
     return {"length": length, "width": width, "rear_axle_to_center": 0.5 * length - to_rear,
@@ -227,10 +248,10 @@ def convert_ego(path, scene, sdc, T, dataset):
     c, s = np.cos(heading), np.sin(heading)
     if dataset != "nuscenes":  # box centre -> rear axle
         pos = pos - geo["rear_axle_to_center"] * np.stack([c, s], axis=1)
-    acc = np.gradient(vel, DT, axis=0)
+    vel, acc = causal_line_fit(vel)
     vx, vy = c * vel[:, 0] + s * vel[:, 1], -s * vel[:, 0] + c * vel[:, 1]
     ax, ay = c * acc[:, 0] + s * acc[:, 1], -s * acc[:, 0] + c * acc[:, 1]
-    yaw_rate = np.gradient(np.unwrap(heading), DT)
+    yaw_rate = causal_line_fit(np.unwrap(heading)[:, None])[1][:, 0]
     with np.errstate(divide="ignore", invalid="ignore"):
         steering = np.where(np.abs(vx) > 0.2, np.arctan(yaw_rate * geo["wheelbase"] / np.abs(vx)), 0.0)
     ego = np.stack([pos[:, 0], pos[:, 1], heading, vx, vy, ax, ay, np.clip(steering, -2 * np.pi / 3, 2 * np.pi / 3),

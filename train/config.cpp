@@ -50,11 +50,14 @@ const Fields<TrainConfig>& train_fields() {
               "data.speed_retime_factor", [](const C& c, json& j) { j = c.data.augment_options.retime_factor; },
               [](C& c, const json& j, const std::string& src) {
                 const auto f = get<std::vector<double>>(j, "data.speed_retime_factor", src);
-                TDDM_CHECK(f.size() == 2 && f[0] >= 0 && f[0] <= f[1] && f[1] <= 1, src,
-                           ": key 'data.speed_retime_factor' must be [low, high] with 0 <= low <= high <= 1");
+                TDDM_CHECK(f.size() == 2 && f[0] >= 0 && f[0] <= f[1] && f[1] <= data::kMaxRetimeFactor, src,
+                           ": key 'data.speed_retime_factor' must be [low, high] with 0 <= low <= high <= ",
+                           data::kMaxRetimeFactor);
                 c.data.augment_options.retime_factor = {f[0], f[1]};
               })
           .add_at<double>("data.speed_retime_accel", [](auto& c) -> auto& { return c.data.augment_options.retime_accel; },
+                          finite_positive())
+          .add_at<double>("data.speed_retime_decel", [](auto& c) -> auto& { return c.data.augment_options.retime_decel; },
                           finite_positive())
           .add_at<double>("data.speed_retime_min_speed", [](auto& c) -> auto& { return c.data.augment_options.retime_min_speed; },
                           at_least(0.0))

@@ -206,6 +206,34 @@ TEST(Augment, RetimeKeepsThePathStartsSlowerAndNeverLeads) {
   for (size_t i = 0; i < same.ego_agent_future.size(); ++i) EXPECT_NEAR(same.ego_agent_future[i], before.ego_agent_future[i], 1e-4);
 }
 
+TEST(Augment, RetimeFasterStartsAheadBrakesAtDecelAndContinuesPastThePath) {
+  SceneSample s = arc_sample();
+  const SceneSample before = s;
+  ASSERT_TRUE(retime_speed_by(s, 1.3, 1.5, 3.0));  // 10 -> 13 m/s; the 3 m/s gap closes over 1 s at 3 m/s^2
+  EXPECT_NEAR(s.ego_current_state[4], 13.0, 1e-5);
+  EXPECT_NEAR(s.ego_current_state[6], -3.0, 1e-5);  // braking at the closing rate
+  for (int k = 0; k < 70; ++k) {
+    const float* p = &s.ego_agent_future[3 * k];
+    const double t = 0.1 * (k + 1), lead = t < 1 ? 3 * t - 1.5 * t * t : 1.5;
+    EXPECT_NEAR(std::hypot(p[0], 40 - p[1]), 40.0, 0.05) << k;  // on the expert's path
+    EXPECT_NEAR(arc_of(p), 10 * t + lead, 0.05) << k;            // ahead by the integral of the gap
+  }
+  // The expert's path ends at arc 80; the last pose lies 1.5 m further along its final heading.
+  const float* last = &before.ego_agent_future[3 * 79];
+  const float* now = &s.ego_agent_future[3 * 79];
+  EXPECT_NEAR(now[0] - last[0], 1.5 * std::cos(last[2]), 0.02);
+  EXPECT_NEAR(now[1] - last[1], 1.5 * std::sin(last[2]), 0.02);
+  EXPECT_NEAR(now[2], last[2], 1e-6);
+  // An expert that brakes to a stop within the closing time and a second keeps its timing.
+  SceneSample stopping = before;
+  for (int k = 15; k < kFuture; ++k)
+    for (int c = 0; c < 3; ++c) stopping.ego_agent_future[3 * k + c] = stopping.ego_agent_future[3 * 14 + c];
+  const SceneSample kept = stopping;
+  EXPECT_FALSE(retime_speed_by(stopping, 1.3, 1.5, 3.0));
+  EXPECT_EQ(stopping.ego_agent_future, kept.ego_agent_future);
+  EXPECT_EQ(stopping.ego_current_state, kept.ego_current_state);
+}
+
 TEST(Augment, RetimeAndLimitDropoutDrawOnlyWhenOn) {
   AugmentOptions opt;
   SceneSample s = arc_sample();

@@ -68,6 +68,24 @@ def check_future(scene, out, rows):
         check(np.abs(wrap(got[:, 2] - (h[f + 1:f + 81] - h[f]))).max() < 1e-4, f"{scene['id']} frame {f}: future headings")
 
 
+def check_kinematics(scene, out, rows):
+    """The ego's vx, vy, ax, ay at frame f: the value and slope at f of a least-squares line through
+    the recorded world velocities of frames f - 10 .. f, in the body frame (np.polyfit here, the
+    converter's own fit there); no later frame may change them. (The scene's yaw rate and steering
+    are the feature builder's, from the heading's last step, as for generated scenes.)"""
+    st = scene["tracks"][scene["metadata"]["sdc_id"]]["state"]
+    vel = np.asarray(st["velocity"], dtype=np.float64)[:, :2]
+    head = np.asarray(st["heading"], dtype=np.float64)
+    for r in rows:
+        f = int(out["frame_index"][r])
+        t = (np.arange(f - 10, f + 1) - f) * 0.1
+        (bx, cx), (by, cy) = np.polyfit(t, vel[f - 10:f + 1, 0], 1), np.polyfit(t, vel[f - 10:f + 1, 1], 1)
+        c, s = np.cos(head[f]), np.sin(head[f])
+        want = [c * cx + s * cy, -s * cx + c * cy, c * bx + s * by, -s * bx + c * by]
+        got = out["ego_current_state"][r][4:8]
+        check(np.abs(got - want).max() < 1e-3, f"{scene['id']} frame {f}: ego kinematics {got} against {np.round(want, 4)}")
+
+
 def expected_neighbours(scene, f, x, y, h):
     sdc = scene["metadata"]["sdc_id"]
     cands = []
@@ -183,6 +201,7 @@ def real_scenes(realdata, tddm):
                 check(list(frames[rows]) == list(range(20, T - 80)), f"{scene['id']}: frames {frames[rows][:3]}..., expected 20 .. {T - 81}")
                 picks = rows[[0, len(rows) // 2, len(rows) - 1]]
                 check_future(scene, out, picks)
+                check_kinematics(scene, out, picks)
                 check_neighbours(scene, out, picks)
                 check_lanes(scene, out, picks[:2])
                 check_limits(scene, out, rows)
