@@ -110,9 +110,17 @@ void unregister_file_image(const std::string& path) {
   images.by_path.erase(path);
 }
 
+namespace {
+// The root group's header (and an old-style root's local heap) before any name is looked up in it.
+File checked(File f) {
+  check_object_header(f.root());
+  return f;
+}
+}  // namespace
+
 File File::open_read(const std::string& path) {
   silence_errors();
-  if (const hid_t image = open_registered_image(path); image >= 0) return File(Handle(image, Handle::Kind::File), path);
+  if (const hid_t image = open_registered_image(path); image >= 0) return checked(File(Handle(image, Handle::Kind::File), path));
   if (H5Fis_hdf5(path.c_str()) <= 0) {
     FILE* f = std::fopen(path.c_str(), "rb");
     if (!f) fail(path, ": cannot open (no such file or not readable)");
@@ -121,7 +129,7 @@ File File::open_read(const std::string& path) {
   }
   hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (id < 0) fail(path, ": cannot open as HDF5");
-  return File(Handle(id, Handle::Kind::File), path);
+  return checked(File(Handle(id, Handle::Kind::File), path));
 }
 
 File File::create(const std::string& path) {
@@ -141,7 +149,9 @@ void File::flush() { H5Fflush(handle_.id(), H5F_SCOPE_GLOBAL); }
 Group Group::open(const Location& parent, const std::string& name) {
   hid_t id = H5Gopen2(parent.id(), name.c_str(), H5P_DEFAULT);
   if (id < 0) fail(parent.where(name), ": group missing");
-  return Group(Handle(id, Handle::Kind::Group), parent.file(), parent.path() + "/" + name);
+  Group g(Handle(id, Handle::Kind::Group), parent.file(), parent.path() + "/" + name);
+  check_object_header(g.loc());  // before any name is looked up in it
+  return g;
 }
 
 Group Group::create(const Location& parent, const std::string& name) {
@@ -404,7 +414,7 @@ void set_attr(const Location& loc, const std::string& key, double value) {
 }
 
 bool has_attr(const Location& loc, const std::string& key) {
-  check_attribute_messages(loc);
+  check_object_header(loc);
   const htri_t r = H5Aexists(loc.id(), key.c_str());
   if (r < 0) fail(loc.where("@" + key), ": cannot read the object header (damaged file?)");
   return r > 0;

@@ -16,7 +16,7 @@ namespace tddm::h5 {
 
 namespace {
 
-constexpr uint16_t kContinuation = 0x10, kAttribute = 0x0C, kLayout = 0x08;
+constexpr uint16_t kContinuation = 0x10, kAttribute = 0x0C, kLayout = 0x08, kSymbolTable = 0x11;
 constexpr uint64_t kMaxHeaderBytes = uint64_t(64) << 20;
 
 uint64_t little_endian(const uint8_t* p, size_t n) {
@@ -108,8 +108,33 @@ void check_layout(const uint8_t* m, size_t size, size_t offsets, const std::stri
     if (little_endian(m + dims_at + 4 * d, 4) == 0) damaged("chunk dimension ", d, " is 0");
 }
 
+// The free list of an old-style group's local heap (File Format Specification III.D): a chain of
+// (offset of the next free block, size) pairs inside the heap's data segment, ended by offset 1 (HDF5's
+// H5HL_FREE_NULL). libhdf5 1.10.8 follows the chain without looking for a cycle, allocating a node per
+// step, so a cyclic list holds tens of GB before the allocation fails. A chain with more blocks than
+// the segment can hold (each free block takes at least two lengths) is refused; anything HDF5 checks
+// itself (an offset past the segment, a segment past the file) is left to it.
+void check_local_heap(const std::string& path, uint64_t addr, const Sizes& sizes, const std::string& where) {
+  const size_t L = sizes.lengths, O = sizes.offsets;
+  std::vector<uint8_t> prefix(8 + 2 * L + O);
+  if (!read_file_bytes(path, addr, prefix.data(), prefix.size()) || std::memcmp(prefix.data(), "HEAP", 4) != 0) return;
+  const uint64_t data_size = little_endian(&prefix[8], L), head = little_endian(&prefix[8 + L], L);
+  const uint64_t data_addr = little_endian(&prefix[8 + 2 * L], O);
+  if (data_size > kMaxHeaderBytes) fail(where, ": damaged group (a local heap of ", data_size, " bytes)");
+  std::vector<uint8_t> data(data_size);
+  if (data_size == 0 || !read_file_bytes(path, data_addr, data.data(), data.size())) return;  // HDF5 refuses it
+  const uint64_t most = data_size / (2 * L) + 1;
+  uint64_t block = head, steps = 0;
+  while (block != 1 && block < data_size) {
+    if (block + 2 * L > data_size) fail(where, ": damaged group (a free block of its local heap past the heap's end)");
+    if (++steps > most) fail(where, ": damaged group (the free list of its local heap runs in a cycle)");
+    block = little_endian(&data[block], L);
+  }
+}
+
 // Walks the messages of the version-1 object header at `addr` (continuation blocks included) and
-// checks the attribute and layout messages in it; a version-2 header is left to its checksum.
+// checks the attribute and layout messages in it, and the local heap a symbol-table message points
+// at (an old-style group's); a version-2 header is left to its checksum.
 void check_header_at(const std::string& path, uint64_t addr, const std::string& where) {
   uint8_t prefix[16];
   if (!read_file_bytes(path, addr, prefix, sizeof(prefix))) return;  // HDF5 read it: not ours to judge
@@ -123,6 +148,7 @@ void check_header_at(const std::string& path, uint64_t addr, const std::string& 
   size_t seen = 0;
   uint64_t total = 0;  // bytes of header read so far: HDF5 objects' headers are a few kB
   std::vector<uint8_t> block;
+  std::vector<uint64_t> heaps;
   for (size_t b = 0; b < blocks.size() && seen < messages; ++b) {
     const auto [start, length] = blocks[b];
     total += length;
@@ -140,6 +166,7 @@ void check_header_at(const std::string& path, uint64_t addr, const std::string& 
       const bool shared = block[off + 4] & 0x02;  // the message body is a reference, not an attribute
       if (type == kAttribute && !shared) check_attribute(data, size, sizes.lengths, where, start + off);
       if (type == kLayout) check_layout(data, size, sizes.offsets, where, start + off);
+      if (type == kSymbolTable && size >= 2 * sizes.offsets) heaps.push_back(little_endian(data + sizes.offsets, sizes.offsets));
       if (type == kContinuation) {
         if (size < sizes.offsets + sizes.lengths) fail(where, ": damaged object header (continuation message)");
         blocks.emplace_back(little_endian(data, sizes.offsets), little_endian(data + sizes.offsets, sizes.lengths));
@@ -147,11 +174,12 @@ void check_header_at(const std::string& path, uint64_t addr, const std::string& 
       off += 8 + size;
     }
   }
+  for (const uint64_t heap : heaps) check_local_heap(path, heap, sizes, where);
 }
 
 }  // namespace
 
-void check_attribute_messages(const Location& loc) {
+void check_object_header(const Location& loc) {
   const std::string where = loc.path().empty() ? loc.file() : cat(loc.file(), ": '", loc.path(), "'");
   H5O_info_t info;
   if (H5Oget_info2(loc.id(), &info, H5O_INFO_BASIC) < 0) fail(where, ": cannot read the object header (damaged file?)");

@@ -5,6 +5,7 @@
 #include <hdf5.h>
 #include <unistd.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -239,6 +240,41 @@ TEST_F(H5Chunks, AChunkDimensionOfZeroIsRefusedBeforeHdf5OpensTheDataset) {
   const std::string err = error_of([&] { h5::shape(f.root(), "rows"); });
   EXPECT_NE(err.find("'rows': damaged data layout message at byte"), std::string::npos) << err;
   EXPECT_NE(err.find("chunk dimension 0 is 0"), std::string::npos) << err;
+}
+
+// The checkpoint fuzzer's 23 GB inputs of 2026-12-24: an old-style group's local heap whose free
+// list runs in a cycle made libhdf5 1.10.8 allocate a list node per step of H5Lexists' lookup until
+// the allocation failed (tens of GB, a minute). The root group's heap is walked when the file opens.
+TEST_F(H5Chunks, ACyclicLocalHeapFreeListIsRefusedWhenTheFileOpens) {
+  {  // HDF5's default format: the root group is a symbol table with a local heap of dataset names
+    hid_t f = H5Fcreate(path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    const hsize_t dims[1] = {4};
+    hid_t space = H5Screate_simple(1, dims, nullptr);
+    hid_t ds = H5Dcreate2(f, "values", H5T_NATIVE_FLOAT, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    H5Dclose(ds), H5Sclose(space), H5Fclose(f);
+  }
+  {
+    h5::File f = h5::File::open_read(path_);
+    EXPECT_EQ(h5::shape(f.root(), "values"), (h5::Dims{4}));  // the walk accepts a whole heap
+  }
+  std::ifstream in(path_, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.close();
+  const size_t heap = bytes.find("HEAP");
+  ASSERT_NE(heap, std::string::npos);
+  auto u64 = [&](size_t at) { uint64_t v; std::memcpy(&v, bytes.data() + at, 8); return v; };
+  const uint64_t size = u64(heap + 8), data = u64(heap + 24);
+  ASSERT_GE(size, 48u);
+  // The free list's head at offset 32 of the data segment, whose block names itself as the next one.
+  const uint64_t block = 32, next = 32, block_size = 16;
+  std::string head(8, '\0'), pair(16, '\0');
+  std::memcpy(head.data(), &block, 8);
+  std::memcpy(pair.data(), &next, 8), std::memcpy(pair.data() + 8, &block_size, 8);
+  overwrite(path_, heap + 16, head);
+  overwrite(path_, data + block, pair);
+  const std::string err = error_of([&] { h5::File::open_read(path_); });
+  EXPECT_NE(err.find("damaged group (the free list of its local heap runs in a cycle)"), std::string::npos) << err;
+  EXPECT_NE(err.find(path_), std::string::npos) << err;
 }
 
 TEST_F(H5Chunks, FilesWeWriteCarryHeaderChecksums) {
