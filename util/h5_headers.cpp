@@ -111,9 +111,11 @@ void check_layout(const uint8_t* m, size_t size, size_t offsets, const std::stri
 // The free list of an old-style group's local heap (File Format Specification III.D): a chain of
 // (offset of the next free block, size) pairs inside the heap's data segment, ended by offset 1 (HDF5's
 // H5HL_FREE_NULL). libhdf5 1.10.8 follows the chain without looking for a cycle, allocating a node per
-// step, so a cyclic list holds tens of GB before the allocation fails. A chain with more blocks than
-// the segment can hold (each free block takes at least two lengths) is refused; anything HDF5 checks
-// itself (an offset past the segment, a segment past the file) is left to it.
+// step, so a cyclic list holds tens of GB before the allocation fails. Refused: a chain with more
+// blocks than the segment can hold (each free block takes at least two lengths), a block whose two
+// lengths run past the segment, and a segment above kMaxHeaderBytes (HDF5 allocates it whole on every
+// lookup; a group's member names take kilobytes). What HDF5 checks itself (an offset past the
+// segment, a segment past the file) is left to it.
 void check_local_heap(const std::string& path, uint64_t addr, const Sizes& sizes, const std::string& where) {
   const size_t L = sizes.lengths, O = sizes.offsets;
   std::vector<uint8_t> prefix(8 + 2 * L + O);
