@@ -83,6 +83,17 @@ def _check_array_state(state):
         raise pickle.UnpicklingError(f"an ndarray declaring shape {shape} of {dtype} with {size} bytes of data")
 
 
+def _check_dtype_state(state):
+    """A dtype's pickled state as numpy writes it for a plain number type: (3, byte order, None,
+    None, None, item size, alignment, flags). numpy's own __setstate__ dereferences a field it did
+    not check on other shapes (a 6-tuple crashed the interpreter: tools/fuzz_converters.py found it)."""
+    ok = (isinstance(state, tuple) and len(state) == 8 and state[0] == 3 and state[1] in ("<", ">", "|", "=")
+          and state[2] is None and state[3] is None and state[4] is None
+          and all(type(v) is int for v in state[5:]))
+    if not ok:
+        raise pickle.UnpicklingError(f"a dtype with the state {str(state)[:80]} (numbers and booleans only)")
+
+
 class _NumpyOnlyUnpickler(pickle._Unpickler):
     """The pure-Python unpickler, so that an array's state can be checked in BUILD before numpy's
     __setstate__ sees it; classes outside the allow-list are refused by name."""
@@ -101,6 +112,8 @@ class _NumpyOnlyUnpickler(pickle._Unpickler):
     def load_build(self):
         if isinstance(self.stack[-2], np.ndarray):
             _check_array_state(self.stack[-1])
+        elif isinstance(self.stack[-2], np.dtype):
+            _check_dtype_state(self.stack[-1])
         super().load_build()
 
     dispatch = dict(pickle._Unpickler.dispatch)

@@ -219,6 +219,9 @@ def run(name, seconds, work, seed):
 
     tmpdir = "/dev/shm" if os.path.isdir("/dev/shm") else tempfile.gettempdir()
     path = os.path.join(tmpdir, f"tddm-fuzz-{os.getpid()}{target.suffix}")
+    # Inputs run in this process: one that crashes the interpreter itself (a segfault inside numpy)
+    # ends the run without a report, and is then the file left at this path.
+    print(f"fuzz {name}: each input is written to {path} before it runs", flush=True)
     findings, sites, execs, errors = 0, set(), 0, 0
     start = time.monotonic()
     while time.monotonic() - start < seconds:

@@ -222,6 +222,10 @@ def bad_input(tddm):
                         (1, shape, np.dtype(dtype), False, data))
         return Declared()
 
+    class DamagedDtype:  # numpy's dtype __setstate__ dereferenced a field of this 6-tuple (SIGSEGV)
+        def __reduce__(self):
+            return (np.dtype, ("f8", False, True), (3, "<", None, -1, -1, 0))
+
     T = 200
     ego = {"type": "VEHICLE", "state": {"position": np.zeros((T, 3)), "heading": np.zeros(T),
                                         "velocity": np.ones((T, 2)), "length": np.full((T, 1), 4.5),
@@ -237,6 +241,7 @@ def bad_input(tddm):
                                         "tracks": {"ego": ego}, "map_features": {}, "dynamic_map_states": {}}),
                           "key 'map_features' holds no lanes"),
         "evil.pkl": (pickle.dumps({"id": Evil()}), "refuses to load"),
+        "dtype_state.pkl": (pickle.dumps({"id": DamagedDtype()}), "a dtype with the state (3, '<', None, -1, -1, 0)"),
         "truncated.pkl": (pickle.dumps({"id": "x", "length": 3, "tracks": {}})[:-5], "not a ScenarioNet scene pickle"),
         "no_tracks.pkl": (pickle.dumps({"id": "x", "length": 200, "metadata": {}, "map_features": {},
                                         "dynamic_map_states": {}}), "key 'tracks' missing"),
