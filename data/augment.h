@@ -102,7 +102,7 @@ bool retime_speed(SceneSample& s, const AugmentOptions& opt, Rng& rng);
 // m/s^2 when factor < 1, at `decel` when factor > 1.
 // Returns false, changing nothing, when a faster start would overrun an expert that slows below half
 // the current speed within the gap's closing time and a second.
-bool retime_speed_by(SceneSample& s, double factor, double accel, double decel = 3.0);
+bool retime_speed_by(SceneSample& s, double factor, double accel, double decel = AugmentOptions{}.retime_decel);
 
 // Speed-limit dropout: one draw when limit_dropout > 0, none otherwise. Returns whether it dropped.
 bool drop_speed_limits(SceneSample& s, const AugmentOptions& opt, Rng& rng);

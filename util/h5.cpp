@@ -113,7 +113,7 @@ void unregister_file_image(const std::string& path) {
 namespace {
 // The root group's header (and an old-style root's local heap) before any name is looked up in it.
 File checked(File f) {
-  check_object_header(f.root());
+  check_group_header(f.root());
   return f;
 }
 }  // namespace
@@ -150,7 +150,7 @@ Group Group::open(const Location& parent, const std::string& name) {
   hid_t id = H5Gopen2(parent.id(), name.c_str(), H5P_DEFAULT);
   if (id < 0) fail(parent.where(name), ": group missing");
   Group g(Handle(id, Handle::Kind::Group), parent.file(), parent.path() + "/" + name);
-  check_object_header(g.loc());  // before any name is looked up in it
+  check_group_header(g.loc());  // before any name is looked up in it
   return g;
 }
 

@@ -135,9 +135,9 @@ void check_local_heap(const std::string& path, uint64_t addr, const Sizes& sizes
 }
 
 // Walks the messages of the version-1 object header at `addr` (continuation blocks included) and
-// checks the attribute and layout messages in it, and the local heap a symbol-table message points
-// at (an old-style group's); a version-2 header is left to its checksum.
-void check_header_at(const std::string& path, uint64_t addr, const std::string& where) {
+// checks the attribute and layout messages in it, and with `heaps` the local heap a symbol-table
+// message points at (an old-style group's); a version-2 header is left to its checksum.
+void check_header_at(const std::string& path, uint64_t addr, const std::string& where, bool heaps) {
   uint8_t prefix[16];
   if (!read_file_bytes(path, addr, prefix, sizeof(prefix))) return;  // HDF5 read it: not ours to judge
   if (prefix[0] != 1) return;  // "OHDR": a version-2 header, checksummed
@@ -150,7 +150,7 @@ void check_header_at(const std::string& path, uint64_t addr, const std::string& 
   size_t seen = 0;
   uint64_t total = 0;  // bytes of header read so far: HDF5 objects' headers are a few kB
   std::vector<uint8_t> block;
-  std::vector<uint64_t> heaps;
+  std::vector<uint64_t> heap_addrs;
   for (size_t b = 0; b < blocks.size() && seen < messages; ++b) {
     const auto [start, length] = blocks[b];
     total += length;
@@ -168,7 +168,7 @@ void check_header_at(const std::string& path, uint64_t addr, const std::string& 
       const bool shared = block[off + 4] & 0x02;  // the message body is a reference, not an attribute
       if (type == kAttribute && !shared) check_attribute(data, size, sizes.lengths, where, start + off);
       if (type == kLayout) check_layout(data, size, sizes.offsets, where, start + off);
-      if (type == kSymbolTable && size >= 2 * sizes.offsets) heaps.push_back(little_endian(data + sizes.offsets, sizes.offsets));
+      if (heaps && type == kSymbolTable && size >= 2 * sizes.offsets) heap_addrs.push_back(little_endian(data + sizes.offsets, sizes.offsets));
       if (type == kContinuation) {
         if (size < sizes.offsets + sizes.lengths) fail(where, ": damaged object header (continuation message)");
         blocks.emplace_back(little_endian(data, sizes.offsets), little_endian(data + sizes.offsets, sizes.lengths));
@@ -176,23 +176,29 @@ void check_header_at(const std::string& path, uint64_t addr, const std::string& 
       off += 8 + size;
     }
   }
-  for (const uint64_t heap : heaps) check_local_heap(path, heap, sizes, where);
+  for (const uint64_t heap : heap_addrs) check_local_heap(path, heap, sizes, where);
 }
 
 }  // namespace
 
-void check_object_header(const Location& loc) {
+namespace {
+void check_location_header(const Location& loc, bool heaps) {
   const std::string where = loc.path().empty() ? loc.file() : cat(loc.file(), ": '", loc.path(), "'");
   H5O_info_t info;
   if (H5Oget_info2(loc.id(), &info, H5O_INFO_BASIC) < 0) fail(where, ": cannot read the object header (damaged file?)");
-  check_header_at(loc.file(), info.addr, where);
+  check_header_at(loc.file(), info.addr, where, heaps);
 }
+}  // namespace
+
+void check_object_header(const Location& loc) { check_location_header(loc, false); }
+
+void check_group_header(const Location& group) { check_location_header(group, true); }
 
 void check_dataset_header(const Location& loc, const std::string& name) {
   H5O_info_t info;
   if (H5Oget_info_by_name2(loc.id(), name.c_str(), &info, H5O_INFO_BASIC, H5P_DEFAULT) < 0)
     fail(loc.where(name), ": cannot read the object header (damaged file?)");
-  check_header_at(loc.file(), info.addr, loc.where(name));
+  check_header_at(loc.file(), info.addr, loc.where(name), false);
 }
 
 }  // namespace tddm::h5
