@@ -2,7 +2,7 @@
 # One model folder on what issue 14's choices are made on: open loop on the recorded scenes (the 4
 # chosen, the 3 held out, all 7; TDDM beside constant velocity), the start-speed table of the chosen
 # 4 (tools/start_speed.py), closed loop NR on the 7 recorded scenes, and with `dev` closed loop NR
-# on dev + dev2 (as experiments/scaling/eval_two_stage.sh scores them).
+# on dev + dev2 (experiments/scaling/eval_dev.sh).
 #
 #   experiments/scaling/eval_recorded_dev.sh MODEL_DIR OUT_DIR [dev]      (TDDM_BIN: the binary)
 set -euo pipefail
@@ -44,17 +44,4 @@ print(f"TDDM at or above IDM on {sum(score['tddm'][s] >= score['idm'][s] for s i
       f" mean {sum(score['tddm'].values()) / len(score['tddm']):.1f} against {sum(score['idm'].values()) / len(score['idm']):.1f}")
 PY
 "$PY" tools/start_speed.py "$OUT/recorded/plans.csv" --scenarios "$CHOSEN"
-if [ "${3:-}" = dev ]; then
-  for split in dev dev2; do
-    [ -f "runs/baselines/splits/$split/scenarios.h5" ] || "$TDDM" split --name "$split" --out "runs/baselines/splits/$split" --jobs 2
-    "$TDDM" simulate --planner tddm --model "$MODEL" --scenarios "runs/baselines/splits/$split/scenarios.h5" --mode nr \
-      --out "$OUT/$split" --jobs 2 > /dev/null
-  done
-  "$PY" - "$OUT" <<'PY'
-import json, sys
-out = sys.argv[1]
-s = {k: json.load(open(f"{out}/{k}/summary.json"))["score"] for k in ("dev", "dev2")}
-n = {k: len(open(f"{out}/{k}/results.jsonl").read().splitlines()) for k in s}
-print(f"dev {s['dev']:.2f} dev2 {s['dev2']:.2f} dev+dev2 {sum(s[k] * n[k] for k in s) / sum(n.values()):.2f}")
-PY
-fi
+if [ "${3:-}" = dev ]; then experiments/scaling/eval_dev.sh "$MODEL" "$OUT" 2; fi
