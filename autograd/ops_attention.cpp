@@ -1,81 +1,248 @@
-// Fused multi-head attention: one op for scores, masks, softmax and the weighted sum, with the
-// O(T) softmax backward. Parallel over (batch, head); single-threaded Eigen GEMMs inside.
+// Fused multi-head attention: one op for scores, masks, softmax and the weighted sum. Per (batch,
+// head) block the scores live only in per-thread scratch: the forward keeps each query row's
+// log-sum-exp, and the backward recomputes the probabilities from it instead of storing a
+// [B, H, Tq, Tk] matrix between the passes (FlashAttention's scheme; with a few hundred keys a
+// row block's scores fit in L1, so each row's softmax is exact in one pass and no running rescale
+// is needed). The products run on autograd/tile_gemm.h's register tiles; K, V and the gradient's
+// operands are packed once per head. Parallel over (batch, head); each block is one thread's, so
+// the bits do not depend on the thread count.
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "autograd/kernels.h"
 #include "autograd/ops.h"
+#include "autograd/tile_gemm.h"
 
 namespace tddm::ag {
 
 namespace {
 
-// One head's [T, dh] slice of a [T, D] matrix: row stride D.
-template <class T>
-using HeadMap = Eigen::Map<Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>, 0, Eigen::OuterStride<>>;
-template <class T>
-using ConstHeadMap =
-    Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>, 0, Eigen::OuterStride<>>;
-
-struct AttnDims {
-  int64_t B, Tq, Tk, D, H, dh, qg, kg;
-};
-
-template <class T>
-AttnDims dims_from(const Node<T>& n) {
-  return {n.iarg[0], n.iarg[1], n.iarg[2], n.iarg[3], n.iarg[4], n.iarg[3] / n.iarg[4], n.iarg[5], n.iarg[6]};
-}
-
-// Key j is visible from query i: not padded, and in the same block when a block mask is set.
 template <class T>
 constexpr T kInf = std::numeric_limits<T>::infinity();
 
-inline bool visible(const AttnDims& d, int64_t i, int64_t j, bool key_ok) {
-  if (!key_ok) return false;
-  return d.qg <= 0 || (i / d.qg) == (j / d.kg);
+template <class T>
+using RowArray = Eigen::Map<Eigen::Array<T, 1, Eigen::Dynamic>>;
+template <class T>
+using ConstRowArray = Eigen::Map<const Eigen::Array<T, 1, Eigen::Dynamic>>;
+
+// Query rows per softmax block: a multiple of tile_gemm's 6-row band.
+constexpr int64_t kRowBlock = 48;
+
+struct AttnDims {
+  int64_t B, Tq, Tk, D, H, dh, qg, kg;
+  int64_t Tkp, dhp;  // Tk and dh rounded up to whole vectors (packed row widths)
+};
+
+template <class T>
+AttnDims make_dims(int64_t B, int64_t Tq, int64_t Tk, int64_t D, int64_t H, int64_t qg, int64_t kg) {
+  return {B, Tq, Tk, D, H, D / H, qg, kg, round_to_lanes<T>(Tk), round_to_lanes<T>(D / H)};
+}
+
+// Per-thread scratch that grows to the largest head seen and is then reused.
+template <class T>
+T* head_scratch(size_t n) {
+  thread_local std::vector<T> buf;
+  if (buf.size() < n) buf.resize(n);
+  return buf.data();
+}
+
+// dst [rows, cols_p] = scale * src [rows, cols] (row stride ld), the padding columns zero.
+template <class T>
+void pack_rows(const T* src, int64_t ld, int64_t rows, int64_t cols, int64_t cols_p, T scale, T* dst) {
+  for (int64_t r = 0; r < rows; ++r) {
+    for (int64_t c = 0; c < cols; ++c) dst[r * cols_p + c] = scale * src[r * ld + c];
+    for (int64_t c = cols; c < cols_p; ++c) dst[r * cols_p + c] = T(0);
+  }
+}
+
+// dst [cols, rows_p] = scale * src^T, src [rows, cols] with row stride ld; padding columns zero.
+// Whole L x L blocks go through registers (Eigen's ptranspose); the edges element by element.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wignored-attributes"  // PacketBlock of a vector type, as Eigen's own
+template <class T>
+void pack_transposed(const T* src, int64_t ld, int64_t rows, int64_t cols, int64_t rows_p, T scale, T* dst) {
+  namespace ei = Eigen::internal;
+  using P = TilePacket<T>;
+  constexpr int64_t L = tile_lanes<T>();
+  const P s = ei::pset1<P>(scale);
+  const int64_t rows_l = rows / L * L, cols_l = cols / L * L;
+  for (int64_t r = 0; r < rows_l; r += L)
+    for (int64_t c = 0; c < cols_l; c += L) {
+      ei::PacketBlock<P, int(L)> blk;
+      for (int64_t i = 0; i < L; ++i) blk.packet[i] = ei::pmul(s, ei::ploadu<P>(src + (r + i) * ld + c));
+      ei::ptranspose(blk);
+      for (int64_t i = 0; i < L; ++i) ei::pstoreu(dst + (c + i) * rows_p + r, blk.packet[i]);
+    }
+  for (int64_t c = 0; c < cols; ++c) {
+    for (int64_t r = c < cols_l ? rows_l : 0; r < rows; ++r) dst[c * rows_p + r] = scale * src[r * ld + c];
+    std::fill(dst + c * rows_p + rows, dst + (c + 1) * rows_p, T(0));
+  }
+}
+#pragma GCC diagnostic pop
+
+// dst [rows, cols] (row stride ld) += src [rows, cols_p].
+template <class T>
+void add_rows(const T* src, int64_t rows, int64_t cols, int64_t cols_p, T* dst, int64_t ld) {
+  for (int64_t r = 0; r < rows; ++r)
+    for (int64_t c = 0; c < cols; ++c) dst[r * ld + c] += src[r * cols_p + c];
+}
+
+// Query i's scores, in place over the padded width: key bias added (0, or -inf for a padded key
+// and for the padding columns), keys outside the query's block -inf. Returns the row's maximum.
+template <class T>
+T mask_scores(const AttnDims& d, int64_t i, const T* bias, T* s) {
+  namespace ei = Eigen::internal;
+  using P = TilePacket<T>;
+  constexpr int64_t L = tile_lanes<T>();
+  P mx = ei::pset1<P>(-kInf<T>);
+  for (int64_t j = 0; j < d.Tkp; j += L) {
+    const P x = ei::padd(ei::ploadu<P>(s + j), ei::ploadu<P>(bias + j));
+    ei::pstoreu(s + j, x);
+    mx = ei::pmax(mx, x);
+  }
+  if (d.qg <= 0) return ei::predux_max(mx);
+  const int64_t lo = (i / d.qg) * d.kg, hi = lo + d.kg;
+  std::fill(s, s + lo, -kInf<T>);
+  std::fill(s + hi, s + d.Tkp, -kInf<T>);
+  T m = -kInf<T>;
+  for (int64_t j = lo; j < hi; ++j) m = std::max(m, s[j]);
+  return m;
+}
+
+// exp(x - shift) where x > -inf, exactly 0 where x = -inf (Eigen's exp gives a denormal there).
+template <class T>
+TilePacket<T> masked_exp(TilePacket<T> x, TilePacket<T> shift) {
+  namespace ei = Eigen::internal;
+  return ei::pand(ei::pexp(ei::psub(x, shift)), ei::pcmp_lt(ei::pset1<TilePacket<T>>(-kInf<T>), x));
+}
+
+// A masked score row [Tkp] -> its softmax, in place; returns the log-sum-exp (+inf, and a zero row,
+// when no key is visible).
+template <class T>
+T softmax_row(const AttnDims& d, T mx, T* s) {
+  namespace ei = Eigen::internal;
+  using P = TilePacket<T>;
+  constexpr int64_t L = tile_lanes<T>();
+  if (mx == -kInf<T>) {
+    std::fill(s, s + d.Tkp, T(0));
+    return kInf<T>;
+  }
+  const P shift = ei::pset1<P>(mx);
+  P sum = ei::pset1<P>(T(0));
+  for (int64_t j = 0; j < d.Tkp; j += L) {
+    const P e = masked_exp<T>(ei::ploadu<P>(s + j), shift);
+    ei::pstoreu(s + j, e);
+    sum = ei::padd(sum, e);
+  }
+  const T total = ei::predux(sum);
+  const P inv = ei::pset1<P>(T(1) / total);
+  for (int64_t j = 0; j < d.Tkp; j += L) ei::pstoreu(s + j, ei::pmul(ei::ploadu<P>(s + j), inv));
+  return mx + std::log(total);
+}
+
+// The backward's row: s (masked scores) -> P = exp(s - lse), in place, and dp (dO V^T) -> dS =
+// P * (dp - delta), in place.
+template <class T>
+void softmax_grad_row(const AttnDims& d, T lse, T delta, T* s, T* dp) {
+  namespace ei = Eigen::internal;
+  using P = TilePacket<T>;
+  constexpr int64_t L = tile_lanes<T>();
+  if (lse == kInf<T>) {  // no visible key: no gradient
+    std::fill(s, s + d.Tkp, T(0));
+    std::fill(dp, dp + d.Tkp, T(0));
+    return;
+  }
+  const P shift = ei::pset1<P>(lse), dl = ei::pset1<P>(delta);
+  for (int64_t j = 0; j < d.Tkp; j += L) {
+    const P p = masked_exp<T>(ei::ploadu<P>(s + j), shift);
+    ei::pstoreu(s + j, p);
+    ei::pstoreu(dp + j, ei::pmul(p, ei::psub(ei::ploadu<P>(dp + j), dl)));
+  }
+}
+
+template <class T>
+struct HeadView {
+  int64_t off_q, off_k;  // first element of this (b, h) in [B, Tq, D] and [B, Tk, D]
+  const T* bias;         // [Tkp] of batch b
+};
+
+template <class T>
+HeadView<T> head_view(const AttnDims& d, int64_t bh, const T* key_bias) {
+  const int64_t b = bh / d.H, h = bh % d.H;
+  return {b * d.Tq * d.D + h * d.dh, b * d.Tk * d.D + h * d.dh, key_bias + b * d.Tkp};
 }
 
 }  // namespace
 
 // ----------------------------------------------------------------------------------------------
 // attention: q [B, Tq, D], k, v [B, Tk, D], D = H * dh -> out [B, Tq, D]
-//   per (b, h):  S = Q K^T / sqrt(dh), masked keys -> -inf;  P = softmax_rows(S);  O = P V
-//   dV += P^T dO;   dP = dO V^T;   dS = P * (dP - rowsum(dP * P));
-//   dQ += dS K / sqrt(dh);   dK += dS^T Q / sqrt(dh)
-// saved[0] = P [B, H, Tq, Tk], saved[1] = key mask; iarg = B, Tq, Tk, D, H, q_group, k_group;
-// farg[0] = 1 / sqrt(dh)
+//   per (b, h):  S = Q K^T / sqrt(dh) + mask;  P = softmax_rows(S);  O = P V;  lse = log rowsum(exp S)
+//   backward:    P = exp(S - lse) (recomputed);  dV += P^T dO;  dP = dO V^T;  delta_i = dO_i . O_i;
+//                dS = P * (dP - delta);  dQ += dS K / sqrt(dh);  dK += dS^T Q / sqrt(dh)
+//   (delta = rowsum(dP * P), since dP_i . P_i = dO_i . (P V)_i.)
+// saved[0] = lse [B, H, Tq] (+inf for a query that sees no key), saved[1] = key mask [B, Tk] (or empty),
+// saved[2] = key bias [B, Tkp] (0 or -inf, padding columns -inf);
+// iarg = B, Tq, Tk, D, H, q_group, k_group; farg[0] = 1 / sqrt(dh)
 
 template <class T>
 static void attention_backward(Tape<T>& tape, Node<T>& n) {
-  const AttnDims d = dims_from(n);
+  const AttnDims d = make_dims<T>(n.iarg[0], n.iarg[1], n.iarg[2], n.iarg[3], n.iarg[4], n.iarg[5], n.iarg[6]);
   const T sc = T(n.farg[0]);
-  const T* q = tape.input_value(n, 0).data();
-  const T* k = tape.input_value(n, 1).data();
-  const T* v = tape.input_value(n, 2).data();
-  const T* P = n.saved[0].data();
-  const T* g = n.grad.data();
+  const T *q = tape.input_value(n, 0).data(), *k = tape.input_value(n, 1).data(), *v = tape.input_value(n, 2).data();
+  const T *o = n.value.data(), *g = n.grad.data(), *lse = n.saved[0].data(), *key_bias = n.saved[2].data();
   T* gq = tape.input_needs_grad(n, 0) ? tape.input_grad(n, 0).data() : nullptr;
   T* gk = tape.input_needs_grad(n, 1) ? tape.input_grad(n, 1).data() : nullptr;
   T* gv = tape.input_needs_grad(n, 2) ? tape.input_grad(n, 2).data() : nullptr;
-  Tensor<T> dS_all = tape.alloc(Shape{d.B * d.H, d.Tq, d.Tk});
-  parallel_for(d.B * d.H, d.Tq * d.Tk * d.dh * 4, [&](int64_t bh) {
-    const int64_t b = bh / d.H, h = bh % d.H, off_q = b * d.Tq * d.D + h * d.dh, off_k = b * d.Tk * d.D + h * d.dh;
-    const Eigen::OuterStride<> st(d.D);
-    ConstMatMap<T> Pm(P + bh * d.Tq * d.Tk, d.Tq, d.Tk);
-    ConstHeadMap<T> dO(g + off_q, d.Tq, d.dh, st);
-    ConstHeadMap<T> Q(q + off_q, d.Tq, d.dh, st), K(k + off_k, d.Tk, d.dh, st), V(v + off_k, d.Tk, d.dh, st);
-    if (gv) HeadMap<T>(gv + off_k, d.Tk, d.dh, st).noalias() += Pm.transpose() * dO;
-    if (!gq && !gk) return;
-    MatMap<T> dS(dS_all.data() + bh * d.Tq * d.Tk, d.Tq, d.Tk);
-    dS.noalias() = dO * V.transpose();  // dP
-    for (int64_t i = 0; i < d.Tq; ++i) {
-      auto dp = dS.row(i).array();
-      const auto p = Pm.row(i).array();
-      const T dot = (dp * p).sum();
-      dp = p * (dp - dot) * sc;
+  const int64_t tkp = d.Tkp, dhp = d.dhp, tq = d.Tq, tk = d.Tk, rb = kRowBlock;
+  // A head of whole vectors (dh = dhp) is accumulated straight into the gradients; otherwise into
+  // padded scratch first, since a tile's padding columns would write into the next head.
+  const bool direct = d.dh == dhp;
+  parallel_for(d.B * d.H, 10 * tq * tk * d.dh, [&](int64_t bh) {
+    const HeadView<T> hv = head_view(d, bh, key_bias);
+    // Scratch: K^T sc and V^T [dh, Tkp]; K sc [Tk, dhp]; dK and dV sums [Tk, dhp] (unless direct);
+    // one row block's P and dS [48, Tkp], dO and Q sc [48, dhp], dQ [48, dhp]. Row blocks keep the
+    // working set in L1 and L2.
+    T* kt = head_scratch<T>(size_t(2 * d.dh * tkp + 3 * tk * dhp + 2 * rb * tkp + 3 * rb * dhp));
+    T *vt = kt + d.dh * tkp, *ks = vt + d.dh * tkp, *dk = ks + tk * dhp, *dv = dk + tk * dhp;
+    T *P = dv + tk * dhp, *dS = P + rb * tkp, *dop = dS + rb * tkp, *qs = dop + rb * dhp, *dq = qs + rb * dhp;
+    pack_transposed(k + hv.off_k, d.D, tk, d.dh, tkp, sc, kt);
+    pack_transposed(v + hv.off_k, d.D, tk, d.dh, tkp, T(1), vt);
+    pack_rows(k + hv.off_k, d.D, tk, d.dh, dhp, sc, ks);
+    // Where dK and dV accumulate: the gradients themselves (row stride D) or the scratch sums.
+    T* dk_sum = direct && gk ? gk + hv.off_k : dk;
+    T* dv_sum = direct && gv ? gv + hv.off_k : dv;
+    const int64_t ld_sum = direct ? d.D : dhp;
+    if (!direct) std::fill(dk, dk + 2 * tk * dhp, T(0));
+    const T* lse_h = lse + bh * tq;
+    for (int64_t i0 = 0; i0 < tq; i0 += rb) {
+      const int64_t rows = std::min(rb, tq - i0);
+      const T *qb = q + hv.off_q + i0 * d.D, *gb = g + hv.off_q + i0 * d.D, *ob = o + hv.off_q + i0 * d.D;
+      tile_gemm(rows, tkp, d.dh, qb, d.D, int64_t(1), kt, tkp, P, tkp);   // S
+      tile_gemm(rows, tkp, d.dh, gb, d.D, int64_t(1), vt, tkp, dS, tkp);  // dP = dO V^T
+      for (int64_t r = 0; r < rows; ++r) {
+        const int64_t i = i0 + r;
+        mask_scores(d, i, hv.bias, P + r * tkp);
+        const T delta = ConstRowArray<T>(gb + r * d.D, d.dh).matrix().dot(ConstRowArray<T>(ob + r * d.D, d.dh).matrix());
+        softmax_grad_row(d, lse_h[i], delta, P + r * tkp, dS + r * tkp);
+      }
+      if (gv) {
+        pack_rows(gb, d.D, rows, d.dh, dhp, T(1), dop);
+        tile_gemm_acc(tk, dhp, rows, P, int64_t(1), tkp, dop, dhp, dv_sum, ld_sum);  // dV += P^T dO
+      }
+      if (gk) {
+        pack_rows(qb, d.D, rows, d.dh, dhp, sc, qs);
+        tile_gemm_acc(tk, dhp, rows, dS, int64_t(1), tkp, qs, dhp, dk_sum, ld_sum);  // dK += dS^T Q sc
+      }
+      if (gq && direct) {
+        tile_gemm_acc(rows, dhp, tk, dS, tkp, int64_t(1), ks, dhp, gq + hv.off_q + i0 * d.D, d.D);  // dQ += dS K sc
+      } else if (gq) {
+        tile_gemm(rows, dhp, tk, dS, tkp, int64_t(1), ks, dhp, dq, dhp);
+        add_rows(dq, rows, d.dh, dhp, gq + hv.off_q + i0 * d.D, d.D);
+      }
     }
-    if (gq) HeadMap<T>(gq + off_q, d.Tq, d.dh, st).noalias() += dS * K;
-    if (gk) HeadMap<T>(gk + off_k, d.Tk, d.dh, st).noalias() += dS.transpose() * Q;
+    if (gv && !direct) add_rows(dv, tk, d.dh, dhp, gv + hv.off_k, d.D);
+    if (gk && !direct) add_rows(dk, tk, d.dh, dhp, gk + hv.off_k, d.D);
   });
 }
 
@@ -85,7 +252,7 @@ Var<T> attention(Var<T> q, Var<T> k, Var<T> v, const Tensor<T>& key_mask, Attent
   TDDM_CHECK(qs.ndim() == 3 && ks.ndim() == 3 && vs == ks && qs[0] == ks[0] && qs[2] == ks[2], "attention: q ", qs.str(),
              ", k ", ks.str(), ", v ", vs.str(), " must be [B, Tq, D], [B, Tk, D], [B, Tk, D]");
   TDDM_CHECK(opt.heads > 0 && qs[2] % opt.heads == 0, "attention: width ", qs[2], " not divisible by ", opt.heads, " heads");
-  const AttnDims d{qs[0], qs[1], ks[1], qs[2], opt.heads, qs[2] / opt.heads, opt.q_group, opt.k_group};
+  const AttnDims d = make_dims<T>(qs[0], qs[1], ks[1], qs[2], opt.heads, opt.q_group, opt.k_group);
   if (!key_mask.empty())
     TDDM_CHECK(key_mask.numel() == d.B * d.Tk, "attention: key mask ", key_mask.shape().str(), " does not match keys ",
                ks.str(), " (expected [B, Tk])");
@@ -94,39 +261,42 @@ Var<T> attention(Var<T> q, Var<T> k, Var<T> v, const Tensor<T>& key_mask, Attent
                "attention: block mask groups ", d.qg, "/", d.kg, " do not tile ", d.Tq, " queries and ", d.Tk, " keys");
   Tape<T>& tape = *q.tape();
   Tensor<T> out = tape.alloc(qs);
-  Tensor<T> P_all = tape.alloc(Shape{d.B, d.H, d.Tq, d.Tk});
+  Tensor<T> lse = tape.alloc(Shape{d.B, d.H, d.Tq});
   const T sc = T(1) / std::sqrt(T(d.dh));
   const T *qv = q.value().data(), *kv = k.value().data(), *vv = v.value().data();
-  // Additive key mask (0 visible, -inf padded) so scaling, masking and exp run vectorized.
-  Tensor<T> key_bias = tape.alloc(Shape{d.B, d.Tk});
-  for (int64_t i = 0; i < d.B * d.Tk; ++i) key_bias[i] = key_mask.empty() || key_mask[i] != T(0) ? T(0) : -kInf<T>;
-  parallel_for(d.B * d.H, d.Tq * d.Tk * d.dh * 2, [&](int64_t bh) {
-    const int64_t b = bh / d.H, h = bh % d.H, off_q = b * d.Tq * d.D + h * d.dh, off_k = b * d.Tk * d.D + h * d.dh;
-    const Eigen::OuterStride<> st(d.D);
-    MatMap<T> P(P_all.data() + bh * d.Tq * d.Tk, d.Tq, d.Tk);
-    P.noalias() = ConstHeadMap<T>(qv + off_q, d.Tq, d.dh, st) * ConstHeadMap<T>(kv + off_k, d.Tk, d.dh, st).transpose();
-    const auto bias = Eigen::Map<const Eigen::Array<T, 1, Eigen::Dynamic>>(key_bias.data() + b * d.Tk, d.Tk);
-    for (int64_t i = 0; i < d.Tq; ++i) {
-      auto row = P.row(i).array();
-      row = row * sc + bias;
-      if (d.qg > 0)
-        for (int64_t j = 0; j < d.Tk; ++j)
-          if (!visible(d, i, j, true)) row[j] = -kInf<T>;
-      const T mx = row.maxCoeff();
-      if (mx == -kInf<T>) {  // no visible key: zero output, zero gradient
-        row.setZero();
-        continue;
+  // Additive key mask (0 visible, -inf padded) so masking runs vectorized with the scores.
+  // Padded to whole vectors: the padding columns are keys no query sees.
+  Tensor<T> key_bias = tape.alloc(Shape{d.B, d.Tkp});
+  for (int64_t b = 0; b < d.B; ++b)
+    for (int64_t j = 0; j < d.Tkp; ++j)
+      key_bias[b * d.Tkp + j] = j < d.Tk && (key_mask.empty() || key_mask[b * d.Tk + j] != T(0)) ? T(0) : -kInf<T>;
+  const int64_t tkp = d.Tkp, dhp = d.dhp;
+  parallel_for(d.B * d.H, 4 * d.Tq * d.Tk * d.dh, [&](int64_t bh) {
+    const HeadView<T> hv = head_view(d, bh, key_bias.data());
+    // Scratch: K^T sc [dh, Tkp], V [Tk, dhp], one row block's scores [24, Tkp] and output [24, dhp].
+    T* kt = head_scratch<T>(size_t(d.dh * tkp + d.Tk * dhp + kRowBlock * (tkp + dhp)));
+    T *vp = kt + d.dh * tkp, *S = vp + d.Tk * dhp, *tile = S + kRowBlock * tkp;
+    pack_transposed(kv + hv.off_k, d.D, d.Tk, d.dh, tkp, sc, kt);
+    pack_rows(vv + hv.off_k, d.D, d.Tk, d.dh, dhp, T(1), vp);
+    T* lse_h = lse.data() + bh * d.Tq;
+    for (int64_t i0 = 0; i0 < d.Tq; i0 += kRowBlock) {
+      const int64_t rows = std::min(kRowBlock, d.Tq - i0);
+      tile_gemm(rows, tkp, d.dh, qv + hv.off_q + i0 * d.D, d.D, int64_t(1), kt, tkp, S, tkp);  // S = Q K^T sc
+      for (int64_t r = 0; r < rows; ++r) {
+        T* s = S + r * tkp;
+        lse_h[i0 + r] = softmax_row(d, mask_scores(d, i0 + r, hv.bias, s), s);
       }
-      row = (row - mx).exp();
-      row *= T(1) / row.sum();
+      tile_gemm(rows, dhp, d.Tk, S, tkp, int64_t(1), vp, dhp, tile, dhp);  // O = P V
+      for (int64_t r = 0; r < rows; ++r)
+        std::copy(tile + r * dhp, tile + r * dhp + d.dh, out.data() + hv.off_q + (i0 + r) * d.D);
     }
-    HeadMap<T>(out.data() + off_q, d.Tq, d.dh, st).noalias() = P * ConstHeadMap<T>(vv + off_k, d.Tk, d.dh, st);
   });
   tape.add_flops(4.0 * double(d.B) * double(d.Tq) * double(d.Tk) * double(d.D));
   Var<T> y = tape.record("attention", out, {q, k, v}, attention_backward<T>);
   Node<T>& nd = tape.node(y);
-  nd.saved[0] = P_all;
-  nd.saved[1] = key_mask;
+  nd.saved[0] = lse;
+  nd.saved[1] = key_mask;  // the graph's own mask tensor: what ONNX export translates
+  nd.saved[2] = key_bias;
   nd.iarg = {d.B, d.Tq, d.Tk, d.D, d.H, d.qg, d.kg, 0};
   nd.farg[0] = double(sc);
   return y;
