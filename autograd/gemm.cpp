@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <string>
+#include <vector>
 
 #include "autograd/kernels.h"
+#include "autograd/tile_gemm.h"
+#include "autograd/transpose.h"
 
 #ifdef TDDM_WITH_OPENBLAS
 #include <cblas.h>
@@ -83,23 +86,57 @@ void eigen_tile(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const T* A, c
   else with_b(Strided(A + r0 * k, mr, k, Eigen::OuterStride<>(k)));
 }
 
-// The tiles of C in parallel, each on OpenBLAS (when built with it and asked for) or on Eigen.
+enum class Kernel { kBlas, kEigen, kRegisterTiles };
+
+// The register tiles of autograd/tile_gemm.h win at the small operands of the model's mixers and MLPs
+// (k and n up to 384; 1.2-1.9x OpenBLAS per tile at k, n = 24..96, measured in docs/performance.md),
+// for C = A B and C = A B^T with beta 0 or 1. They need whole vectors of C's columns in every tile, and
+// A not transposed: a weight gradient (A^T B, k = the batch's rows) streams its operands and stays on
+// the library.
 template <class T>
-void tiled_gemm(bool blas, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C) {
+bool register_tiles_win(bool trans_a, int64_t n, int64_t k, T beta, const Tiling& t) {
+  constexpr int64_t L = tile_lanes<T>();
+  return !trans_a && (beta == T(0) || beta == T(1)) && k <= 384 && n <= 384 && n % L == 0 && t.cols % L == 0;
+}
+
+// B^T packed [k, n] for the register tiles (B is [n, k] when trans_b): one pass per call, before the
+// tiles start, on the caller's thread.
+template <class T>
+const T* packed_b(bool trans_b, int64_t n, int64_t k, const T* B) {
+  if (!trans_b) return B;
+  thread_local std::vector<T> buf;
+  if (buf.size() < size_t(n * k)) buf.resize(size_t(n * k));
+  transpose_into<T, false>(B, k, n, k, buf.data(), n);
+  return buf.data();
+}
+
+// The tiles of C in parallel, each on OpenBLAS (when built with it and asked for), on the register
+// tiles where they win, or on Eigen.
+template <class T>
+void tiled_gemm(bool blas, bool register_tiles, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C) {
   if (m == 0 || n == 0) return;
   if (k == 0) {  // an empty sum: C = beta C
     for (int64_t i = 0; i < m * n; ++i) C[i] = beta == T(0) ? T(0) : beta * C[i];
     return;
   }
-#ifdef TDDM_WITH_OPENBLAS
-  if (blas) one_thread_per_call();
-#endif
   const Tiling t = tiling_for(m, n);
+  const Kernel kernel = register_tiles && register_tiles_win(trans_a, n, k, beta, t) ? Kernel::kRegisterTiles
+                        : blas                                             ? Kernel::kBlas
+                                                                           : Kernel::kEigen;
+#ifdef TDDM_WITH_OPENBLAS
+  if (kernel == Kernel::kBlas) one_thread_per_call();
+#endif
+  const T* Bp = kernel == Kernel::kRegisterTiles ? packed_b(trans_b, n, k, B) : B;
   parallel_for(t.row_tiles * t.col_tiles, t.rows * t.cols * k * 2, [&](int64_t tile) {
     const int64_t r0 = (tile / t.col_tiles) * t.rows, c0 = (tile % t.col_tiles) * t.cols;
     const int64_t mr = std::min(t.rows, m - r0), nc = std::min(t.cols, n - c0);
+    if (kernel == Kernel::kRegisterTiles) {
+      if (beta == T(0)) tile_gemm(mr, nc, k, A + r0 * k, k, int64_t(1), Bp + c0, n, C + r0 * n + c0, n);
+      else tile_gemm_acc(mr, nc, k, A + r0 * k, k, int64_t(1), Bp + c0, n, C + r0 * n + c0, n);
+      return;
+    }
 #ifdef TDDM_WITH_OPENBLAS
-    if (blas) return blas_tile(trans_a, trans_b, m, n, k, A, B, beta, C, r0, mr, c0, nc);
+    if (kernel == Kernel::kBlas) return blas_tile(trans_a, trans_b, m, n, k, A, B, beta, C, r0, mr, c0, nc);
 #endif
     eigen_tile(trans_a, trans_b, m, n, k, A, B, beta, C, r0, mr, c0, nc);
   });
@@ -115,12 +152,12 @@ constexpr bool kBuiltWithBlas = false;
 
 template <class T>
 void gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C) {
-  tiled_gemm(kBuiltWithBlas, trans_a, trans_b, m, n, k, A, B, beta, C);
+  tiled_gemm(kBuiltWithBlas, true, trans_a, trans_b, m, n, k, A, B, beta, C);
 }
 
 template <class T>
 void gemm_eigen(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C) {
-  tiled_gemm(false, trans_a, trans_b, m, n, k, A, B, beta, C);
+  tiled_gemm(false, false, trans_a, trans_b, m, n, k, A, B, beta, C);
 }
 
 const char* gemm_backend() {
@@ -129,11 +166,14 @@ const char* gemm_backend() {
   static const std::string name = [] {
     const std::string config = openblas_get_config();
     const size_t space = config.find(' ', config.find(' ') + 1);
-    return config.substr(0, space) + ", one thread per tile";
+    std::string label = config.substr(0, space);
+    label += ", one thread per tile; register tiles for k, n <= 384";
+    return label;
   }();
 #else
   static const std::string name = "eigen " + std::to_string(EIGEN_WORLD_VERSION) + "." +
-                                  std::to_string(EIGEN_MAJOR_VERSION) + "." + std::to_string(EIGEN_MINOR_VERSION);
+                                  std::to_string(EIGEN_MAJOR_VERSION) + "." + std::to_string(EIGEN_MINOR_VERSION) +
+                                  "; register tiles for k, n <= 384";
 #endif
   return name.c_str();
 }

@@ -6,6 +6,9 @@
 //   changes them). At the model's shapes it runs 1.2-1.4x Eigen's speed (docs/performance.md).
 // Eigen backend: the same tiles on single-threaded Eigen products (EIGEN_DONT_PARALLELIZE: all
 //   threading is the kernels' parallel_for).
+// Either way, C = A B and A B^T with k, n <= 384 (the mixers' and MLPs' small operands) run on the
+//   register tiles of autograd/tile_gemm.h, which beat both libraries there; each element is still
+//   one k-sum in order, so the bits stay independent of the thread count.
 #pragma once
 #include <cstdint>
 
@@ -14,7 +17,7 @@ namespace tddm::ag {
 template <class T>
 void gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C);
 
-// The Eigen path whatever the build: bench peak measures both.
+// The Eigen path whatever the build, register tiles never: bench peak measures both libraries.
 template <class T>
 void gemm_eigen(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C);
 

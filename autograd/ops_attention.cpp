@@ -13,6 +13,7 @@
 #include "autograd/kernels.h"
 #include "autograd/ops.h"
 #include "autograd/tile_gemm.h"
+#include "autograd/transpose.h"
 
 namespace tddm::ag {
 
@@ -57,29 +58,11 @@ void pack_rows(const T* src, int64_t ld, int64_t rows, int64_t cols, int64_t col
 }
 
 // dst [cols, rows_p] = scale * src^T, src [rows, cols] with row stride ld; padding columns zero.
-// Whole L x L blocks go through registers (Eigen's ptranspose); the edges element by element.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wignored-attributes"  // PacketBlock of a vector type, as Eigen's own
 template <class T>
 void pack_transposed(const T* src, int64_t ld, int64_t rows, int64_t cols, int64_t rows_p, T scale, T* dst) {
-  namespace ei = Eigen::internal;
-  using P = TilePacket<T>;
-  constexpr int64_t L = tile_lanes<T>();
-  const P s = ei::pset1<P>(scale);
-  const int64_t rows_l = rows / L * L, cols_l = cols / L * L;
-  for (int64_t r = 0; r < rows_l; r += L)
-    for (int64_t c = 0; c < cols_l; c += L) {
-      ei::PacketBlock<P, int(L)> blk;
-      for (int64_t i = 0; i < L; ++i) blk.packet[i] = ei::pmul(s, ei::ploadu<P>(src + (r + i) * ld + c));
-      ei::ptranspose(blk);
-      for (int64_t i = 0; i < L; ++i) ei::pstoreu(dst + (c + i) * rows_p + r, blk.packet[i]);
-    }
-  for (int64_t c = 0; c < cols; ++c) {
-    for (int64_t r = c < cols_l ? rows_l : 0; r < rows; ++r) dst[c * rows_p + r] = scale * src[r * ld + c];
-    std::fill(dst + c * rows_p + rows, dst + (c + 1) * rows_p, T(0));
-  }
+  transpose_into<T, false>(src, ld, rows, cols, dst, rows_p, scale);
+  for (int64_t c = 0; c < cols; ++c) std::fill(dst + c * rows_p + rows, dst + (c + 1) * rows_p, T(0));
 }
-#pragma GCC diagnostic pop
 
 // dst [rows, cols] (row stride ld) += src [rows, cols_p].
 template <class T>

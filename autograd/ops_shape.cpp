@@ -2,6 +2,7 @@
 #include "autograd/broadcast.h"
 #include "autograd/kernels.h"
 #include "autograd/ops.h"
+#include "autograd/transpose.h"
 
 namespace tddm::ag {
 
@@ -55,7 +56,11 @@ struct PermuteMap {
     parallel_for(rows, inner, [&](int64_t r) {
       int64_t off = 0, rr = r;
       for (int i = nd - 2; i >= 0; --i) off += (rr % out[i]) * in_stride_of_out[i], rr /= out[i];
-      for (int64_t j = 0; j < inner; ++j) f(r * inner + j, off + j * s_last);
+      if (s_last == 1) {  // the last axis stays last: contiguous runs (they vectorize)
+        for (int64_t j = 0; j < inner; ++j) f(r * inner + j, off + j);
+      } else {
+        for (int64_t j = 0; j < inner; ++j) f(r * inner + j, off + j * s_last);
+      }
     });
   }
 };
@@ -65,10 +70,10 @@ struct PermuteMap {
 template <class T>
 static void batched_transpose(const T* src, T* dst, int64_t B, int64_t rows, int64_t cols, bool accumulate) {
   parallel_for(B, rows * cols, [&](int64_t b) {
-    ConstMatMap<T> S(src + b * rows * cols, rows, cols);
-    MatMap<T> Dm(dst + b * rows * cols, cols, rows);
-    if (accumulate) Dm += S.transpose();
-    else Dm = S.transpose();
+    const T* s = src + b * rows * cols;
+    T* d = dst + b * rows * cols;
+    if (accumulate) transpose_into<T, true>(s, cols, rows, cols, d, rows);
+    else transpose_into<T, false>(s, cols, rows, cols, d, rows);
   });
 }
 

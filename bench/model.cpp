@@ -50,11 +50,15 @@ void forward_once(nn::TddmModel& model, ag::Tape<float>& tape, const data::Scene
   model.decode(ctx, enc, model.precompute(ctx, enc), noisy, std::vector<float>(size_t(M * cfg.decoder.groups), 0.5f));
 }
 
-// Where a training step's time goes by op kind: single-threaded, one shard, three steps.
+// Where a training step's time goes by op kind: single-threaded, one shard, three steps after two
+// unprofiled ones. The warm-up matters: the tape's first step and the step after it (whose arena is
+// one merged block of the first's high-water size) touch fresh pages, and their page faults once
+// made memory-bound ops (permutes, adds) look several times slower than in training.
 std::vector<OpProfileRow> profile_steps(nn::TddmModel& model, const train::Objective& obj, const data::SceneBatch& b) {
   ag::Tape<float> tape;
-  tape.set_profiling(true);
-  for (int i = 0; i < 3; ++i) {
+  constexpr int kWarmUp = 2, kProfiled = 3;
+  for (int i = 0; i < kWarmUp + kProfiled; ++i) {
+    tape.set_profiling(i >= kWarmUp);
     tape.reset();
     model.params().store().zero_grad();
     nn::Context ctx{tape, model.params(), true, 1};

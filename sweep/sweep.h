@@ -17,7 +17,9 @@ namespace tddm::sweep {
 // version are kept but never pooled with this one's, and are not skipped (the cell runs again).
 // 2: each training sample draws its augmentation from its own stream (data/loader.h), so that a rank
 // decodes only its part of a batch under MPI.
-inline constexpr const char* kNumericsVersion = "2";
+// 3: attention on register tiles with a recomputed softmax, and the small GEMMs of linear layers on
+// register tiles (issue 22): the same math, rounded differently.
+inline constexpr const char* kNumericsVersion = "3";
 
 // One KEY=V1,V2,... grid: the values are JSON (a bare word that is not JSON is a string).
 struct Grid {

@@ -1,4 +1,4 @@
-// The fused attention kernel (register tiles, recomputed softmax) against a plain double-precision
+// The register kernels (tile GEMM, blocked transposes) and the fused attention built on them, against a plain double-precision
 // reference at shapes that reach every edge of its tiling: query counts across the 6-row bands and
 // 48-row blocks, key counts off the vector width, head widths that are and are not whole vectors.
 // The gradient checks (test_gradcheck.cpp) cover small shapes in double; this covers the float path.
@@ -10,6 +10,7 @@
 
 #include "autograd/ops.h"
 #include "autograd/tile_gemm.h"
+#include "autograd/transpose.h"
 #include "util/rng.h"
 
 using namespace tddm;
@@ -196,4 +197,25 @@ TEST(TileGemm, EveryBandAndBlockShapeMatchesAPlainProduct) {
         }
     }
   }
+}
+
+TEST(TransposeInto, BlocksAndEdgesMatchAPlainTranspose) {
+  // Sizes below, at and across the 8 x 8 (float) register blocks, copied and accumulated, scaled,
+  // from and into strided rows.
+  Rng rng(9);
+  for (int64_t rows : {1, 7, 8, 9, 17, 24})
+    for (int64_t cols : {1, 5, 8, 16, 21}) {
+      const int64_t ld_src = cols + 3, ld_dst = rows + 2;
+      std::vector<float> src(rows * ld_src), dst(cols * ld_dst), acc(cols * ld_dst);
+      for (float& x : src) x = float(rng.uniform(-1, 1));
+      for (float& x : acc) x = float(rng.uniform(-1, 1));
+      const std::vector<float> acc0 = acc;
+      transpose_into<float, false>(src.data(), ld_src, rows, cols, dst.data(), ld_dst, 2.0f);
+      transpose_into<float, true>(src.data(), ld_src, rows, cols, acc.data(), ld_dst);
+      for (int64_t r = 0; r < rows; ++r)
+        for (int64_t c = 0; c < cols; ++c) {
+          EXPECT_EQ(dst[c * ld_dst + r], 2.0f * src[r * ld_src + c]) << rows << "x" << cols;
+          EXPECT_EQ(acc[c * ld_dst + r], acc0[c * ld_dst + r] + src[r * ld_src + c]) << rows << "x" << cols;
+        }
+    }
 }
