@@ -124,10 +124,11 @@ T softmax_row(const AttnDims& d, T mx, T* s) {
   return mx + std::log(total);
 }
 
-// The backward's row: s (masked scores) -> P = exp(s - lse), in place, and dp (dO V^T) -> dS =
-// P * (dp - delta), in place.
+// The backward's row i: s (raw scores) -> P = exp(s + bias - lse), in place, with keys outside the
+// query's block 0; and dp (dO V^T) -> dS = sc P * (dp - delta), in place (sc = 1 / sqrt(dh), the
+// factor dQ and dK share). One pass: the backward needs no row maximum, lse is the forward's.
 template <class T>
-void softmax_grad_row(const AttnDims& d, T lse, T delta, T* s, T* dp) {
+void softmax_grad_row(const AttnDims& d, int64_t i, const T* bias, T lse, T delta, T sc, T* s, T* dp) {
   namespace ei = Eigen::internal;
   using P = TilePacket<T>;
   constexpr int64_t L = tile_lanes<T>();
@@ -136,11 +137,17 @@ void softmax_grad_row(const AttnDims& d, T lse, T delta, T* s, T* dp) {
     std::fill(dp, dp + d.Tkp, T(0));
     return;
   }
-  const P shift = ei::pset1<P>(lse), dl = ei::pset1<P>(delta);
+  const P shift = ei::pset1<P>(lse), dl = ei::pset1<P>(delta), scale = ei::pset1<P>(sc);
   for (int64_t j = 0; j < d.Tkp; j += L) {
-    const P p = masked_exp<T>(ei::ploadu<P>(s + j), shift);
+    const P p = masked_exp<T>(ei::padd(ei::ploadu<P>(s + j), ei::ploadu<P>(bias + j)), shift);
     ei::pstoreu(s + j, p);
-    ei::pstoreu(dp + j, ei::pmul(p, ei::psub(ei::ploadu<P>(dp + j), dl)));
+    ei::pstoreu(dp + j, ei::pmul(ei::pmul(p, scale), ei::psub(ei::ploadu<P>(dp + j), dl)));
+  }
+  if (d.qg <= 0) return;
+  const int64_t lo = (i / d.qg) * d.kg, hi = lo + d.kg;
+  for (T* row : {s, dp}) {
+    std::fill(row, row + lo, T(0));
+    std::fill(row + hi, row + d.Tkp, T(0));
   }
 }
 
@@ -162,7 +169,7 @@ HeadView<T> head_view(const AttnDims& d, int64_t bh, const T* key_bias) {
 // attention: q [B, Tq, D], k, v [B, Tk, D], D = H * dh -> out [B, Tq, D]
 //   per (b, h):  S = Q K^T / sqrt(dh) + mask;  P = softmax_rows(S);  O = P V;  lse = log rowsum(exp S)
 //   backward:    P = exp(S - lse) (recomputed);  dV += P^T dO;  dP = dO V^T;  delta_i = dO_i . O_i;
-//                dS = P * (dP - delta);  dQ += dS K / sqrt(dh);  dK += dS^T Q / sqrt(dh)
+//                dS = P * (dP - delta) / sqrt(dh);  dQ += dS K;  dK += dS^T Q
 //   (delta = rowsum(dP * P), since dP_i . P_i = dO_i . (P V)_i.)
 // saved[0] = lse [B, H, Tq] (+inf for a query that sees no key), saved[1] = key mask [B, Tk] (or empty),
 // saved[2] = key bias [B, Tkp] (0 or -inf, padding columns -inf);
@@ -178,25 +185,32 @@ static void attention_backward(Tape<T>& tape, Node<T>& n) {
   T* gk = tape.input_needs_grad(n, 1) ? tape.input_grad(n, 1).data() : nullptr;
   T* gv = tape.input_needs_grad(n, 2) ? tape.input_grad(n, 2).data() : nullptr;
   const int64_t tkp = d.Tkp, dhp = d.dhp, tq = d.Tq, tk = d.Tk, rb = kRowBlock;
-  // A head of whole vectors (dh = dhp) is accumulated straight into the gradients; otherwise into
-  // padded scratch first, since a tile's padding columns would write into the next head.
+  // A head of whole vectors (dh = dhp) is read in place as the tiles' B operand (rows of stride D)
+  // and accumulated straight into the gradients; otherwise it is packed into padded scratch first,
+  // since a tile's padding columns would read and write the next head.
   const bool direct = d.dh == dhp;
   parallel_for(d.B * d.H, 10 * tq * tk * d.dh, [&](int64_t bh) {
     const HeadView<T> hv = head_view(d, bh, key_bias);
-    // Scratch: K^T sc and V^T [dh, Tkp]; K sc [Tk, dhp]; dK and dV sums [Tk, dhp] (unless direct);
-    // one row block's P and dS [48, Tkp], dO and Q sc [48, dhp], dQ [48, dhp]. Row blocks keep the
+    // Scratch: K^T sc and V^T [dh, Tkp]; one row block's P and dS [48, Tkp]; unless direct, K [Tk,
+    // dhp], dK and dV sums [Tk, dhp], and a row block's dO, Q and dQ [48, dhp]. Row blocks keep the
     // working set in L1 and L2.
-    T* kt = head_scratch<T>(size_t(2 * d.dh * tkp + 3 * tk * dhp + 2 * rb * tkp + 3 * rb * dhp));
-    T *vt = kt + d.dh * tkp, *ks = vt + d.dh * tkp, *dk = ks + tk * dhp, *dv = dk + tk * dhp;
-    T *P = dv + tk * dhp, *dS = P + rb * tkp, *dop = dS + rb * tkp, *qs = dop + rb * dhp, *dq = qs + rb * dhp;
+    const int64_t packed = direct ? 0 : 3 * tk * dhp + 3 * rb * dhp;
+    T* kt = head_scratch<T>(size_t(2 * d.dh * tkp + 2 * rb * tkp + packed));
+    T *vt = kt + d.dh * tkp, *P = vt + d.dh * tkp, *dS = P + rb * tkp;
+    T *kp = dS + rb * tkp, *dk = kp + tk * dhp, *dv = dk + tk * dhp, *dop = dv + tk * dhp, *qp = dop + rb * dhp,
+      *dq = qp + rb * dhp;
     pack_transposed(k + hv.off_k, d.D, tk, d.dh, tkp, sc, kt);
     pack_transposed(v + hv.off_k, d.D, tk, d.dh, tkp, T(1), vt);
-    pack_rows(k + hv.off_k, d.D, tk, d.dh, dhp, sc, ks);
-    // Where dK and dV accumulate: the gradients themselves (row stride D) or the scratch sums.
+    // B operands [rows, dh] and where dK and dV accumulate: in place (row stride D), or packed.
+    const int64_t ld = direct ? d.D : dhp;
+    const T* k_rows = k + hv.off_k;
+    if (!direct) {
+      pack_rows(k_rows, d.D, tk, d.dh, dhp, T(1), kp);
+      k_rows = kp;
+      std::fill(dk, dk + 2 * tk * dhp, T(0));
+    }
     T* dk_sum = direct && gk ? gk + hv.off_k : dk;
     T* dv_sum = direct && gv ? gv + hv.off_k : dv;
-    const int64_t ld_sum = direct ? d.D : dhp;
-    if (!direct) std::fill(dk, dk + 2 * tk * dhp, T(0));
     const T* lse_h = lse + bh * tq;
     for (int64_t i0 = 0; i0 < tq; i0 += rb) {
       const int64_t rows = std::min(rb, tq - i0);
@@ -205,22 +219,23 @@ static void attention_backward(Tape<T>& tape, Node<T>& n) {
       tile_gemm(rows, tkp, d.dh, gb, d.D, int64_t(1), vt, tkp, dS, tkp);  // dP = dO V^T
       for (int64_t r = 0; r < rows; ++r) {
         const int64_t i = i0 + r;
-        mask_scores(d, i, hv.bias, P + r * tkp);
         const T delta = ConstRowArray<T>(gb + r * d.D, d.dh).matrix().dot(ConstRowArray<T>(ob + r * d.D, d.dh).matrix());
-        softmax_grad_row(d, lse_h[i], delta, P + r * tkp, dS + r * tkp);
+        softmax_grad_row(d, i, hv.bias, lse_h[i], delta, sc, P + r * tkp, dS + r * tkp);  // dS carries sc
       }
       if (gv) {
-        pack_rows(gb, d.D, rows, d.dh, dhp, T(1), dop);
-        tile_gemm_acc(tk, dhp, rows, P, int64_t(1), tkp, dop, dhp, dv_sum, ld_sum);  // dV += P^T dO
+        const T* dO_rows = gb;
+        if (!direct) pack_rows(gb, d.D, rows, d.dh, dhp, T(1), dop), dO_rows = dop;
+        tile_gemm_acc(tk, dhp, rows, P, int64_t(1), tkp, dO_rows, ld, dv_sum, ld);  // dV += P^T dO
       }
       if (gk) {
-        pack_rows(qb, d.D, rows, d.dh, dhp, sc, qs);
-        tile_gemm_acc(tk, dhp, rows, dS, int64_t(1), tkp, qs, dhp, dk_sum, ld_sum);  // dK += dS^T Q sc
+        const T* q_rows = qb;
+        if (!direct) pack_rows(qb, d.D, rows, d.dh, dhp, T(1), qp), q_rows = qp;
+        tile_gemm_acc(tk, dhp, rows, dS, int64_t(1), tkp, q_rows, ld, dk_sum, ld);  // dK += dS^T Q
       }
       if (gq && direct) {
-        tile_gemm_acc(rows, dhp, tk, dS, tkp, int64_t(1), ks, dhp, gq + hv.off_q + i0 * d.D, d.D);  // dQ += dS K sc
+        tile_gemm_acc(rows, dhp, tk, dS, tkp, int64_t(1), k_rows, ld, gq + hv.off_q + i0 * d.D, d.D);  // dQ += dS K
       } else if (gq) {
-        tile_gemm(rows, dhp, tk, dS, tkp, int64_t(1), ks, dhp, dq, dhp);
+        tile_gemm(rows, dhp, tk, dS, tkp, int64_t(1), k_rows, ld, dq, dhp);
         add_rows(dq, rows, d.dh, dhp, gq + hv.off_q + i0 * d.D, d.D);
       }
     }
