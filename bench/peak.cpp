@@ -33,8 +33,10 @@ constexpr int kLanes = 1;
 const char* const kIsa = "scalar";
 #endif
 
-// iters x kChains dependent FMAs per chain; returns a value the compiler cannot drop.
-float fma_chains(int64_t iters) {
+// iters x kChains dependent FMAs per chain; returns a value the compiler cannot drop. noipa: the
+// function is pure, and without it GCC may reuse one call's result for the next call with the same
+// count (it did with AVX-512: the sizing run then took no time and the timed run ran for an hour).
+__attribute__((noipa)) float fma_chains(int64_t iters) {
 #if defined(__AVX512F__)
   __m512 acc[kChains];
   const __m512 a = _mm512_set1_ps(0.999999f), b = _mm512_set1_ps(1e-7f);
@@ -131,17 +133,16 @@ PeakAssumption assumed_peak() {
 double measured_peak_gflops(int threads, double seconds) {
   // Size the run on one thread, then run it on every thread at once.
   int64_t iters = 1 << 16;
+  double sized_s = 0;
   for (;;) {
     Timer t;
-    volatile float probe = fma_chains(iters);
+    volatile float probe = fma_chains(iters);  // volatile: the call has no side effect and would be dropped
     (void)probe;
-    if (t.seconds() >= 0.02) break;
+    sized_s = t.seconds();
+    if (sized_s >= 0.02) break;
     iters *= 2;
   }
-  Timer t0;
-  volatile float sink = fma_chains(iters);  // volatile: the call has no side effect and would be dropped
-  (void)sink;
-  iters = std::max<int64_t>(1, int64_t(double(iters) * seconds / std::max(1e-6, t0.seconds())));
+  iters = std::max<int64_t>(1, int64_t(double(iters) * seconds / sized_s));
   double best = 0;
   for (int rep = 0; rep < 5; ++rep) {  // the best of five: the peak is what the cores can do at best
     float sinks[64] = {};

@@ -7,6 +7,7 @@ every writer with one line and exit 1, leaves no temporary behind, and never rep
 """
 import glob
 import hashlib
+import json
 import os
 import random
 import resource
@@ -81,6 +82,19 @@ def train_args(out, *extra):
 r = tddm(train_args(f"{TMP}/whole"))
 check(r.returncode == 0, "an uninterrupted run", r.stderr[-300:])
 whole = weights(f"{TMP}/whole")
+
+
+def seconds_per_metrics_line(run):
+    """How long this machine takes for one log interval (5 steps), from the run's own throughput."""
+    with open(f"{run}/metrics.jsonl") as f:
+        rows = [json.loads(l) for l in f if '"samples_per_s"' in l]
+    rates = sorted(r["samples_per_s"] for r in rows)
+    return 5 * (rows[-1]["samples"] / rows[-1]["step"]) / rates[len(rates) // 2]
+
+
+# Kills land within about three log intervals of progress: a fixed delay let a fast machine finish
+# the whole run before the first kill (a 60-step run takes 0.9 s on an AVX-512 EPYC).
+kill_window = 3 * seconds_per_metrics_line(f"{TMP}/whole")
 rng = random.Random(20)
 run_dir = f"{TMP}/killed"
 kills = 0
@@ -105,7 +119,7 @@ for attempt in range(8):
     deadline = time.time() + 120
     while p.poll() is None and metric_lines() <= seen and time.time() < deadline:
         time.sleep(0.05)
-    time.sleep(rng.uniform(0.0, 0.6))
+    time.sleep(rng.uniform(0.0, kill_window))
     if p.poll() is not None:
         finished = p.returncode == 0
         break
