@@ -113,16 +113,16 @@ const T* packed_b(bool trans_b, int64_t n, int64_t k, const T* B) {
 // The tiles of C in parallel, each on OpenBLAS (when built with it and asked for), on the register
 // tiles where they win, or on Eigen.
 template <class T>
-void tiled_gemm(bool blas, bool register_tiles, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C) {
+void tiled_gemm(bool blas, bool register_tiles, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A,
+                const T* B, T beta, T* C) {
   if (m == 0 || n == 0) return;
   if (k == 0) {  // an empty sum: C = beta C
     for (int64_t i = 0; i < m * n; ++i) C[i] = beta == T(0) ? T(0) : beta * C[i];
     return;
   }
   const Tiling t = tiling_for(m, n);
-  const Kernel kernel = register_tiles && register_tiles_win(trans_a, n, k, beta, t) ? Kernel::kRegisterTiles
-                        : blas                                             ? Kernel::kBlas
-                                                                           : Kernel::kEigen;
+  Kernel kernel = blas ? Kernel::kBlas : Kernel::kEigen;
+  if (register_tiles && register_tiles_win(trans_a, n, k, beta, t)) kernel = Kernel::kRegisterTiles;
 #ifdef TDDM_WITH_OPENBLAS
   if (kernel == Kernel::kBlas) one_thread_per_call();
 #endif

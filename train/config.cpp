@@ -86,6 +86,7 @@ const Fields<TrainConfig>& train_fields() {
           .add_at<bool>("diffusion.independent_noise", [](auto& c) -> auto& { return c.objective.independent_noise; })
           .add_at<double>("loss.lambda", [](auto& c) -> auto& { return c.objective.lambda; }, at_least(0.0))
           .add_at<double>("loss.gamma", [](auto& c) -> auto& { return c.objective.gamma; }, at_least(0.0))
+          .add_at<double>("loss.kept_slot", [](auto& c) -> auto& { return c.objective.kept_slot; }, at_least(0.0))
           .add_custom(
               "loss.channel_weights",
               [](const C& c, json& j) { j = std::vector<double>(c.objective.channel_weights.begin(), c.objective.channel_weights.end()); },

@@ -51,6 +51,12 @@ struct ObjectiveConfig {
   // positions over 20 m a lateral metre costs 0.05 while a heading error of 0.05 rad costs the same;
   // a larger y weight asks the plan to place itself in its lane (diagnosis.md, section 5.8).
   std::array<double, 4> channel_weights = {1.0, 1.0, 1.0, 1.0};
+  // loss.kept_slot: weight of a second L1 term on the slot the model scores highest, for samples whose
+  // top slot is not the labelled anchor (a mean over the whole batch). Inference keeps the top slot's
+  // plan whether or not it is the expert's nearest anchor; without this term only the labelled slot
+  // is ever trained toward the expert (issue 14: the top slot on recorded scenes is the labelled one
+  // in 0.54 of samples).
+  double kept_slot = 0.0;
 };
 
 struct TrainConfig {

@@ -113,6 +113,27 @@ Var Objective::channel_weighted_l1(nn::Context& ctx, Var pred, const std::vector
   return ag::scale(ag::l1_loss(pred, t, weight), (w[0] + w[1] + w[2] + w[3]) / 4.0);
 }
 
+// loss.kept_slot's term: the channel-weighted L1 of each sample's top-scored slot against the
+// expert, counted only where that slot is not the labelled one, over the batch's value count (as
+// the labelled term: a batch with every top slot wrong weighs what the labelled term weighs).
+Var Objective::kept_slot_l1(nn::Context& ctx, const nn::DecoderOutput& out, const std::vector<int64_t>& top,
+                            const std::vector<int64_t>& label, const std::vector<float>& target) const {
+  auto& tape = ctx.tape;
+  Var pred = ag::gather(out.traj, 1, top, 1);  // [B, 1, N S, 4]
+  const int64_t B = pred.dim(0);
+  const auto& w = obj_.channel_weights;
+  ag::Tensor<float> weight = tape.alloc(ag::Shape{B, 1, 1, 4});
+  int64_t wrong = 0;
+  for (int64_t i = 0; i < B; ++i) {
+    const bool off = top[size_t(i)] != label[size_t(i)];
+    wrong += off;
+    for (int c = 0; c < 4; ++c) weight[i * 4 + c] = off ? float(w[c]) : 0.0f;
+  }
+  const ag::Tensor<float> t = tape.constant_copy(target.data(), pred.shape()).value();
+  // l1_loss divides by the weights' sum over the values: wrong N (L + 1) sum(w); rescaled to B N (L + 1) 4.
+  return ag::scale(ag::l1_loss(pred, t, weight), double(wrong) / double(B) * (w[0] + w[1] + w[2] + w[3]) / 4.0);
+}
+
 LossTerms Objective::loss(nn::Context& ctx, const nn::DecoderOutput& out, const data::SceneBatch& b,
                           const NoisedInputs& in) const {
   auto& tape = ctx.tape;
@@ -151,13 +172,20 @@ LossTerms Objective::loss(nn::Context& ctx, const nn::DecoderOutput& out, const 
   Var bce = ag::bce_with_logits(out.logits, onehot);
   terms.bce = bce.value()[0];
   total = ag::add(total, ag::scale(bce, obj_.lambda));
-  terms.total = total;
+  std::vector<int64_t> top(static_cast<size_t>(B));
   int correct = 0;
   for (int64_t i = 0; i < B; ++i) {
     const float* row = out.logits.value().data() + i * M_;
-    correct += (std::max_element(row, row + M_) - row) == in.label[i];
+    top[size_t(i)] = std::max_element(row, row + M_) - row;
+    correct += top[size_t(i)] == in.label[i];
   }
   terms.accuracy = B ? double(correct) / double(B) : 0.0;
+  if (obj_.kept_slot > 0 && correct < B) {
+    Var kept = kept_slot_l1(ctx, out, top, in.label, target);
+    terms.kept_slot = kept.value()[0];
+    total = ag::add(total, ag::scale(kept, obj_.kept_slot));
+  }
+  terms.total = total;
   return terms;
 }
 

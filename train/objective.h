@@ -24,6 +24,7 @@ struct NoisedInputs {
 struct LossTerms {
   Var total;
   double l1 = 0, continuity = 0, bce = 0;
+  double kept_slot = 0;  // the loss.kept_slot term before its weight (0 when off)
   double accuracy = 0;  // share of samples whose top logit is k*
 };
 
@@ -48,6 +49,8 @@ class Objective {
  private:
   void noise_anchors(NoisedInputs& in, int64_t B, Rng& rng) const;
   Var channel_weighted_l1(nn::Context& ctx, Var pred, const std::vector<float>& target) const;
+  Var kept_slot_l1(nn::Context& ctx, const nn::DecoderOutput& out, const std::vector<int64_t>& top,
+                   const std::vector<int64_t>& label, const std::vector<float>& target) const;
 
   nn::VpSchedule sched_;
   ObjectiveConfig obj_;

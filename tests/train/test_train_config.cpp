@@ -291,3 +291,47 @@ TEST(TrainConfig, EveryCommittedRecipeLoads) {
   EXPECT_TRUE(world.init.empty());
   EXPECT_EQ(world.steps, 12000);
 }
+
+// loss.kept_slot: a sample whose top-scored slot is not its labelled anchor also pays the L1 of that
+// slot's plan against the expert (over the batch's value count); a correctly ranked sample, or the
+// key at 0, adds nothing.
+TEST(Objective, KeptSlotTermTrainsTheTopScoredSlotWhenItIsNotTheLabelledOne) {
+  json j = minimal();
+  struct Terms {
+    double l1, kept_slot, others, total, expected;
+  };
+  const auto loss_of = [&](double weight, bool top_is_label) {
+    j["loss"]["kept_slot"] = weight;
+    const TrainConfig c = train_config_from_json(j, "run.json");
+    const int M = c.model.decoder.anchors, N = c.model.decoder.segments, S = 80 / N + 1;
+    const auto anchors = ramp_anchors(M);
+    Objective obj(c, anchors, {-0.5f, 0, 1, 0});
+    const data::SceneBatch b = batch_near(anchors, {2});
+    Rng rng(1);
+    const NoisedInputs in = obj.noise(b, rng);
+    // Every slot's plan is 0.5 off the expert in x; the labelled slot's is exact.
+    std::vector<float> target = obj.segment_targets(b), traj;
+    for (int m = 0; m < M; ++m)
+      for (size_t v = 0; v < target.size(); ++v) traj.push_back(target[v] + (m == in.label[0] || v % 4 ? 0.0f : 0.5f));
+    const int top = top_is_label ? int(in.label[0]) : int((in.label[0] + 1) % M);
+    std::vector<float> logits(size_t(M), 0.0f);
+    logits[size_t(top)] = 3.0f;
+    ag::Tape<float> tape;
+    nn::Registry reg;
+    reg.finalize();
+    nn::Context ctx{tape, reg};
+    nn::DecoderOutput out{tape.constant_copy(traj.data(), ag::Shape{1, M, N * S, 4}),
+                          tape.constant_copy(logits.data(), ag::Shape{1, M})};
+    const LossTerms t = obj.loss(ctx, out, b, in);
+    // The terms' total lives on this tape: read it here, before the tape goes.
+    return Terms{t.l1, t.kept_slot, t.continuity + t.bce, t.total.value()[0], 0.5 * N * S / double(N * S * 4)};
+  };
+  const Terms wrong = loss_of(2.0, false);  // expected: x off by 0.5 at every point, over all values
+  EXPECT_NEAR(wrong.l1, 0.0, 1e-7);
+  EXPECT_NEAR(wrong.kept_slot, wrong.expected, 1e-6);
+  EXPECT_NEAR(wrong.total, wrong.others + 2.0 * wrong.expected, 1e-5);
+  EXPECT_EQ(loss_of(2.0, true).kept_slot, 0.0);
+  EXPECT_EQ(loss_of(0.0, false).kept_slot, 0.0);
+  j["loss"]["kept_slot"] = -1;
+  expect_error(j, "loss.kept_slot");
+}
