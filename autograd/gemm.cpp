@@ -1,6 +1,7 @@
 #include "autograd/gemm.h"
 
 #include <algorithm>
+#include <cctype>
 #include <string>
 #include <vector>
 
@@ -88,16 +89,26 @@ void eigen_tile(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const T* A, c
 
 enum class Kernel { kBlas, kEigen, kRegisterTiles };
 
-// The register tiles of autograd/tile_gemm.h win at the small operands of the model's mixers and MLPs
-// (k and n up to 384; 1.2-1.9x OpenBLAS per tile at k, n = 24..96, measured in docs/performance.md),
-// for C = A B and C = A B^T with beta 0 or 1. They need whole vectors of C's columns in every tile, and
-// A not transposed: a weight gradient (A^T B, k = the batch's rows) streams its operands and stays on
-// the library.
+
+// The register tiles of autograd/tile_gemm.h, for C = A B, A B^T and A^T B with beta 0 or 1 and whole
+// vectors of C's columns in every tile. Beside OpenBLAS (AVX2 machines) they win at the small operands
+// of the model's mixers and MLPs only (k and n up to 384, A not transposed: 1.2-1.9x OpenBLAS per tile
+// at k, n = 24..96), and weight gradients (A^T B over the batch's rows) stay on the library. Beside
+// Eigen (AVX-512 builds, blas_kernels_as_wide_as_build) they win at every linear shape of the model,
+// with k cut into blocks (kTileKBlock) where it is long or A is read transposed: at one thread, a
+// 2240x192x768 forward 1.35x, a 192x2240x192 weight gradient 1.4x Eigen (docs/performance.md).
 template <class T>
-bool register_tiles_win(bool trans_a, int64_t n, int64_t k, T beta, const Tiling& t) {
+bool register_tiles_win(bool blas, bool trans_a, bool trans_b, int64_t n, int64_t k, T beta, const Tiling& t) {
   constexpr int64_t L = tile_lanes<T>();
-  return !trans_a && (beta == T(0) || beta == T(1)) && k <= 384 && n <= 384 && n % L == 0 && t.cols % L == 0;
+  if (!(beta == T(0) || beta == T(1)) || n % L != 0 || t.cols % L != 0 || (trans_a && trans_b)) return false;
+  return blas ? !trans_a && k <= 384 && n <= 384 : true;
 }
+
+// k per pass of the tiles when k is long or A is read transposed: a block's B rows (k x 2 vectors) and
+// A's cache lines (k of them when A is transposed: each holds the band's 6 values) stay in L1D
+// (16 + 8 KB at 128; 256 thrashed it: 0.53 of peak against 0.75, AVX-512, 48 KB L1D). A block's partial
+// sums wait in C and the next block continues them, so every element's k-sum still runs in order.
+constexpr int64_t kTileKBlock = 128, kTileWholeK = 384;
 
 // B^T packed [k, n] for the register tiles (B is [n, k] when trans_b): one pass per call, before the
 // tiles start, on the caller's thread.
@@ -122,7 +133,7 @@ void tiled_gemm(bool blas, bool register_tiles, bool trans_a, bool trans_b, int6
   }
   const Tiling t = tiling_for(m, n);
   Kernel kernel = blas ? Kernel::kBlas : Kernel::kEigen;
-  if (register_tiles && register_tiles_win(trans_a, n, k, beta, t)) kernel = Kernel::kRegisterTiles;
+  if (register_tiles && register_tiles_win(blas, trans_a, trans_b, n, k, beta, t)) kernel = Kernel::kRegisterTiles;
 #ifdef TDDM_WITH_OPENBLAS
   if (kernel == Kernel::kBlas) one_thread_per_call();
 #endif
@@ -131,8 +142,16 @@ void tiled_gemm(bool blas, bool register_tiles, bool trans_a, bool trans_b, int6
     const int64_t r0 = (tile / t.col_tiles) * t.rows, c0 = (tile % t.col_tiles) * t.cols;
     const int64_t mr = std::min(t.rows, m - r0), nc = std::min(t.cols, n - c0);
     if (kernel == Kernel::kRegisterTiles) {
-      if (beta == T(0)) tile_gemm(mr, nc, k, A + r0 * k, k, int64_t(1), Bp + c0, n, C + r0 * n + c0, n);
-      else tile_gemm_acc(mr, nc, k, A + r0 * k, k, int64_t(1), Bp + c0, n, C + r0 * n + c0, n);
+      // A(r, p) at A[r k + p], or A[p m + r] transposed.
+      const T* a = trans_a ? A + r0 : A + r0 * k;
+      const int64_t a_row = trans_a ? 1 : k, a_col = trans_a ? m : 1;
+      const int64_t block = trans_a || k > kTileWholeK ? kTileKBlock : k;
+      for (int64_t k0 = 0; k0 < k; k0 += block) {
+        const int64_t kb = std::min(block, k - k0);
+        T* c = C + r0 * n + c0;
+        if (k0 == 0 && beta == T(0)) tile_gemm(mr, nc, kb, a + k0 * a_col, a_row, a_col, Bp + k0 * n + c0, n, c, n);
+        else tile_gemm_acc(mr, nc, kb, a + k0 * a_col, a_row, a_col, Bp + k0 * n + c0, n, c, n);
+      }
       return;
     }
 #ifdef TDDM_WITH_OPENBLAS
@@ -142,17 +161,36 @@ void tiled_gemm(bool blas, bool register_tiles, bool trans_a, bool trans_b, int6
   });
 }
 
+#ifdef __AVX512F__  // -march=native: what Eigen vectorizes with
+constexpr bool kBuildIsAvx512 = true;
+#else
+constexpr bool kBuildIsAvx512 = false;
+#endif
+
+// OpenBLAS, when built with it and its kernels on this CPU are as wide as this build's vectors.
+bool use_blas() {
+#ifdef TDDM_WITH_OPENBLAS
+  static const bool use = blas_kernels_as_wide_as_build(openblas_get_corename());
+  return use;
+#else
+  return false;
+#endif
+}
+
 }  // namespace
 
-#ifdef TDDM_WITH_OPENBLAS
-constexpr bool kBuiltWithBlas = true;
-#else
-constexpr bool kBuiltWithBlas = false;
-#endif
+bool blas_kernels_as_wide_as_build(const std::string& corename) {
+  if (!kBuildIsAvx512) return true;
+  std::string core = corename;
+  for (char& c : core) c = char(std::tolower(static_cast<unsigned char>(c)));
+  for (const char* wide : {"skylakex", "cooperlake", "sapphirerapids"})
+    if (core.find(wide) != std::string::npos) return true;
+  return false;
+}
 
 template <class T>
 void gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C) {
-  tiled_gemm(kBuiltWithBlas, true, trans_a, trans_b, m, n, k, A, B, beta, C);
+  tiled_gemm(use_blas(), true, trans_a, trans_b, m, n, k, A, B, beta, C);
 }
 
 template <class T>
@@ -161,20 +199,19 @@ void gemm_eigen(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, con
 }
 
 const char* gemm_backend() {
-#ifdef TDDM_WITH_OPENBLAS
-  // "OpenBLAS 0.3.21 NO_LAPACKE DYNAMIC_ARCH ...": its first two words.
   static const std::string name = [] {
+    const std::string eigen = "eigen " + std::to_string(EIGEN_WORLD_VERSION) + "." +
+                              std::to_string(EIGEN_MAJOR_VERSION) + "." + std::to_string(EIGEN_MINOR_VERSION);
+    std::string label = eigen;
+#ifdef TDDM_WITH_OPENBLAS
+    // "OpenBLAS 0.3.21 NO_LAPACKE DYNAMIC_ARCH ...": its first two words.
     const std::string config = openblas_get_config();
-    const size_t space = config.find(' ', config.find(' ') + 1);
-    std::string label = config.substr(0, space);
-    label += ", one thread per tile; register tiles for k, n <= 384";
-    return label;
-  }();
-#else
-  static const std::string name = "eigen " + std::to_string(EIGEN_WORLD_VERSION) + "." +
-                                  std::to_string(EIGEN_MAJOR_VERSION) + "." + std::to_string(EIGEN_MINOR_VERSION) +
-                                  "; register tiles for k, n <= 384";
+    const std::string blas = config.substr(0, config.find(' ', config.find(' ') + 1));
+    label = use_blas() ? blas + ", one thread per tile"
+                       : eigen + " (" + blas + "'s " + openblas_get_corename() + " kernels are narrower than this AVX-512 build)";
 #endif
+    return label + "; register tiles for k, n <= 384";
+  }();
   return name.c_str();
 }
 

@@ -57,7 +57,9 @@ void forward_once(nn::TddmModel& model, ag::Tape<float>& tape, const data::Scene
 std::vector<OpProfileRow> profile_steps(nn::TddmModel& model, const train::Objective& obj, const data::SceneBatch& b) {
   ag::Tape<float> tape;
   constexpr int kWarmUp = 2, kProfiled = 3;
+  double wall_s = 0;
   for (int i = 0; i < kWarmUp + kProfiled; ++i) {
+    Timer timer;
     tape.set_profiling(i >= kWarmUp);
     tape.reset();
     model.params().store().zero_grad();
@@ -69,10 +71,18 @@ std::vector<OpProfileRow> profile_steps(nn::TddmModel& model, const train::Objec
     nn::DecoderOutput o = model.decode(ctx, enc, model.precompute(ctx, enc),
                                        tape.constant_copy(in.noisy.data(), ag::Shape{b.size, cfg.decoder.anchors, cfg.future, 4}), in.t);
     tape.backward(obj.loss(ctx, o, b, in).total);
+    if (i >= kWarmUp) wall_s += timer.seconds();
   }
   tape.set_profiling(false);
   std::vector<OpProfileRow> rows;
-  for (const auto& [name, t] : tape.profile()) rows.push_back({name, int64_t(t.calls), t.forward_s * 1e3, t.backward_s * 1e3});
+  double ops_s = 0;
+  for (const auto& [name, t] : tape.profile()) {
+    rows.push_back({name, int64_t(t.calls), t.forward_s * 1e3, t.backward_s * 1e3});
+    ops_s += t.forward_s + t.backward_s;
+  }
+  // The steps' wall time that no op's tick covers: leaves and constants (each restarts the clock),
+  // and the work between ops that records nothing (inputs, noise, masks, gradient zeroing).
+  rows.push_back({"(between ops)", 0, std::max(0.0, wall_s - ops_s) * 1e3, 0.0});
   std::sort(rows.begin(), rows.end(), [](const OpProfileRow& a, const OpProfileRow& b) {
     return a.forward_ms + a.backward_ms > b.forward_ms + b.backward_ms;
   });
@@ -139,8 +149,11 @@ ModelBench run_model_bench(const ModelBenchOptions& o) {
     const BusyCore busy;
     for (int threads : o.threads) measure(impl + ", one core busy", threads);
   }
+  if (o.profile) {  // single-threaded, as its header says: its per-op times add up to the 1-thread step
+    set_num_threads(1);
+    out.profile = profile_steps(model, *objective, batch);
+  }
   set_num_threads(restore);
-  if (o.profile) out.profile = profile_steps(model, *objective, batch);
   if (o.torch)
     for (ModelRow& r : torch_rows(o)) {
       r.peak_fraction = out.step_flops / (r.step_ms * 1e-3) * 1e-9 / peak_for_threads(r.threads);

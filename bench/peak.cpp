@@ -171,13 +171,11 @@ PeakBench run_peak_bench(const std::vector<int>& threads, const TimingOptions& t
   b.assumed = assumed_peak();
   b.threads = threads;
   const int restore = num_threads();
-  const std::string backend = ag::gemm_backend();
-  const bool eigen_only = backend.rfind("eigen", 0) == 0;  // then the rows below are the same GEMM twice
   for (int t : threads) {
     b.measured.push_back(measured_peak_gflops(t));
     set_num_threads(t);
     gemm_rows("eigen", true, t, timing, b.gemm);
-    if (!eigen_only) gemm_rows(backend, false, t, timing, b.gemm);
+    gemm_rows("ag::gemm", false, t, timing, b.gemm);  // never the same GEMM twice: ag::gemm has the register tiles
   }
   set_num_threads(restore);
   return b;

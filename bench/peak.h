@@ -28,7 +28,7 @@ double measured_peak_gflops(int threads, double seconds = 0.25);
 double peak_for_threads(int threads);
 
 struct GemmRow {
-  std::string backend, shape;  // "eigen" | the build's backend; "MxKxN nt" (C = A B^T) or "tn" (C = A^T B)
+  std::string backend, shape;  // "eigen" | "ag::gemm" (the build's backend, ag::gemm_backend()); "MxKxN nt" (C = A B^T) or "tn" (C = A^T B)
   int threads;
   double gflops;
 };

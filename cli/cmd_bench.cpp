@@ -58,7 +58,8 @@ void print_peak(const bench::PeakBench& b, bool json) {
   for (size_t i = 0; i < b.threads.size(); ++i)
     std::printf("%7d %18.1f %17.1f %9.2f\n", b.threads[i], b.measured[i], a.gflops_per_core() * b.threads[i],
                 b.measured[i] / (a.gflops_per_core() * b.threads[i]));
-  std::printf("\nGEMM at the model's shapes (nt: C = A B^T, a linear's forward; tn: C = A^T B, its weight gradient)\n");
+  std::printf("\nGEMM at the model's shapes (nt: C = A B^T, a linear's forward; tn: C = A^T B, its weight gradient)\n"
+              "ag::gemm: %s\n", ag::gemm_backend());
   std::printf("%-40s %-16s %7s %9s %12s\n", "backend", "MxKxN", "threads", "GFLOP/s", "of measured");
   for (const auto& r : b.gemm) {
     const size_t i = size_t(std::find(b.threads.begin(), b.threads.end(), r.threads) - b.threads.begin());

@@ -18,7 +18,8 @@ namespace tddm::sweep {
 // 2: each training sample draws its augmentation from its own stream (data/loader.h), so that a rank
 // decodes only its part of a batch under MPI.
 // 3: attention on register tiles with a recomputed softmax, and the small GEMMs of linear layers on
-// register tiles (issue 22): the same math, rounded differently.
+// register tiles (issue 22): the same math, rounded differently; on AVX-512 CPUs where OpenBLAS has
+// only AVX2 kernels (Zen 4 with Debian 12's 0.3.21), Eigen's products instead of OpenBLAS's.
 inline constexpr const char* kNumericsVersion = "3";
 
 // One KEY=V1,V2,... grid: the values are JSON (a bare word that is not JSON is a string).

@@ -38,6 +38,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 ROOT = os.path.dirname(HERE)
 SLOW_S = 10.0
+REPORT_S = 600.0
 INTERESTING = [0, 1, 0x7F, 0x80, 0xFF, 0x00, 0x41]
 
 
@@ -198,7 +199,7 @@ def executable_lines(path):
     return lines
 
 
-def run(name, seconds, work, seed):
+def run(name, seconds, work, seed, runs=None):
     target = Target(name)
     warnings.simplefilter("ignore")  # numpy's RuntimeWarnings on NaN input are expected, not findings
     seeds_dir = os.path.join(ROOT, "tests", "fuzz", "corpus", name)
@@ -223,8 +224,11 @@ def run(name, seconds, work, seed):
     # ends the run without a report, and is then the file left at this path.
     print(f"fuzz {name}: each input is written to {path} before it runs", flush=True)
     findings, sites, execs, errors = 0, set(), 0, 0
-    start = time.monotonic()
-    while time.monotonic() - start < seconds:
+    start = last_report = time.monotonic()
+    while time.monotonic() - start < seconds and (runs is None or execs < runs):
+        if time.monotonic() - last_report > REPORT_S:  # a run that dies still leaves its count
+            last_report = time.monotonic()
+            print(f"fuzz {name}: {execs} executions, {findings} findings after {last_report - start:.0f} s", flush=True)
         if scenes and rng.random() < 0.5:
             data = mutate_structure(rng, rng.choice(scenes))
         else:
@@ -268,7 +272,7 @@ def run(name, seconds, work, seed):
     os.remove(path) if os.path.exists(path) else None
     took = time.monotonic() - start
     cov = len(reached & all_lines)
-    print(f"fuzz {name}: {execs} executions in {seconds} s ({execs / took:.0f}/s), coverage {cov} of {len(all_lines)} lines "
+    print(f"fuzz {name}: {execs} executions in {took:.0f} s ({execs / took:.0f}/s), coverage {cov} of {len(all_lines)} lines "
           f"of {os.path.basename(module_file)}, {errors} clean errors, findings {findings}")
     return 1 if findings else 0
 
@@ -300,6 +304,7 @@ def main(argv=None):
     ap.add_argument("seconds", nargs="?", type=int)
     ap.add_argument("--work", default=None, help="where findings go (default runs/fuzz/NAME)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--runs", type=int, default=None, help="stop after this many executions (or SECONDS, whichever first)")
     ap.add_argument("--write-seeds", metavar="CORPUS", help="write the seed files into CORPUS/NAME and stop")
     ap.add_argument("--replay", nargs="+", metavar="DIR", help="replay the inputs of these folders through NAME and stop")
     args = ap.parse_args(argv)
@@ -312,7 +317,8 @@ def main(argv=None):
         return 0
     if args.name is None or args.seconds is None or args.seconds < 1:
         ap.error("NAME and SECONDS (>= 1) are required")
-    return run(args.name, args.seconds, args.work or os.path.join("runs", "fuzz", args.name), args.seed)
+    return run(args.name, args.seconds, args.work or os.path.join("runs", "fuzz", args.name), args.seed,
+               args.runs)
 
 
 if __name__ == "__main__":

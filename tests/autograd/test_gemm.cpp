@@ -36,7 +36,10 @@ std::vector<double> reference(bool ta, bool tb, const Case& c, const std::vector
   return C;
 }
 
-const Case kCases[] = {{1, 1, 1}, {7, 5, 3}, {96, 96, 300}, {300, 97, 40}, {129, 200, 17}, {600, 48, 96}, {5, 3, 0}};
+// {96, 96, 300}: the tiles' k blocks of a transposed A; {64, 32, 520}: k blocks of any A; {40, 768, 20}:
+// tiles beyond n = 384 (beside Eigen).
+const Case kCases[] = {{1, 1, 1},     {7, 5, 3},     {96, 96, 300}, {300, 97, 40}, {129, 200, 17},
+                       {600, 48, 96}, {64, 32, 520}, {40, 768, 20}, {5, 3, 0}};
 
 TEST(Gemm, MatchesTheTripleLoopForEveryTransposeAndBeta) {
   for (const Case& c : kCases)
@@ -88,5 +91,20 @@ TEST(Gemm, NamesItsBackend) {
   EXPECT_TRUE(name.rfind("OpenBLAS", 0) == 0 || name.rfind("eigen", 0) == 0) << name;
 }
 
+// OpenBLAS is used only where its kernels for the CPU are as wide as the build's vectors: an AVX-512
+// build runs Eigen beside OpenBLAS's Haswell or Zen (AVX2) kernels, and OpenBLAS beside SkylakeX's.
+TEST(Gemm, BlasIsChosenOnlyWhereItsKernelsAreAsWideAsTheBuild) {
+#ifdef __AVX512F__
+  EXPECT_FALSE(blas_kernels_as_wide_as_build("Haswell"));
+  EXPECT_FALSE(blas_kernels_as_wide_as_build("Zen"));
+  EXPECT_TRUE(blas_kernels_as_wide_as_build("SkylakeX"));
+  EXPECT_TRUE(blas_kernels_as_wide_as_build("cooperlake"));
+#else
+  EXPECT_TRUE(blas_kernels_as_wide_as_build("Haswell"));
+  EXPECT_TRUE(blas_kernels_as_wide_as_build("Zen"));
+#endif
+}
+
 }  // namespace
 }  // namespace tddm::ag
+

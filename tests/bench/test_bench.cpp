@@ -1,6 +1,8 @@
 // The benchmark drivers: what they count and report (FLOPs, calls, rows, samples), never how fast.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <unistd.h>
 
 #include <cstdlib>
@@ -171,6 +173,12 @@ TEST(BenchPeak, FmaPeakAndGemmRowsPerThreadCount) {
   EXPECT_GT(b.measured[0], 0);
   ASSERT_FALSE(b.gemm.empty());
   for (const GemmRow& r : b.gemm) EXPECT_GT(r.gflops, 0) << r.backend << " " << r.shape;
+  // Eigen's product and ag::gemm (register tiles, the chosen library) at every shape.
+  const auto rows_of = [&](const std::string& backend) {
+    return std::count_if(b.gemm.begin(), b.gemm.end(), [&](const GemmRow& r) { return r.backend == backend; });
+  };
+  EXPECT_EQ(rows_of("eigen"), rows_of("ag::gemm"));
+  EXPECT_EQ(rows_of("eigen") * 2, std::ptrdiff_t(b.gemm.size()));
 }
 
 TEST(BenchPlanners, PlannerSpecsSplitNameAndSettings) {

@@ -2,7 +2,8 @@
 # Side-by-side on an idle machine: the binary before a change (OLD) and after it (NEW), one after the
 # other, and the PyTorch reference (tools/setup.sh --torch) in the NEW rows. Outputs in $OUT.
 #   OLD: a build of the commit before (git worktree add /tmp/old COMMIT; cmake ...; --target tddm)
-#   NEW: this build.  The 2026-12-24 run: OLD = 3d2358e (before the register tiles), NEW = its successor.
+#   NEW: this build.  The 2026-12-24 run: OLD = 3d2358e (before the fused attention and register tiles,
+#   its bench/peak.cpp patched with the sizing fix of 4b8f40a so that it does not hang), NEW = main.
 set -u
 OUT=${OUT:-/tmp/perf}
 mkdir -p "$OUT"
