@@ -89,6 +89,11 @@ void eigen_tile(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const T* A, c
 
 enum class Kernel { kBlas, kEigen, kRegisterTiles };
 
+// k per pass of the tiles when k is long or A is read transposed: a block's B rows (k x 2 vectors) and
+// A's cache lines (k of them when A is transposed: each holds the band's 6 values) stay in L1D
+// (16 + 8 KB at 128; 256 thrashed it: 0.53 of peak against 0.75, AVX-512, 48 KB L1D). A block's partial
+// sums wait in C and the next block continues them, so every element's k-sum still runs in order.
+constexpr int64_t kTileKBlock = 128, kTileWholeK = 384, kMinRowsToPackLargeB = 256;
 
 // The register tiles of autograd/tile_gemm.h, for C = A B, A B^T and A^T B with beta 0 or 1 and whole
 // vectors of C's columns in every tile. Beside OpenBLAS (AVX2 machines) they win at the small operands
@@ -98,17 +103,15 @@ enum class Kernel { kBlas, kEigen, kRegisterTiles };
 // with k cut into blocks (kTileKBlock) where it is long or A is read transposed: at one thread, a
 // 2240x192x768 forward 1.35x, a 192x2240x192 weight gradient 1.4x Eigen (docs/performance.md).
 template <class T>
-bool register_tiles_win(bool blas, bool trans_a, bool trans_b, int64_t n, int64_t k, T beta, const Tiling& t) {
+bool register_tiles_win(bool blas, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, T beta, const Tiling& t) {
   constexpr int64_t L = tile_lanes<T>();
   if (!(beta == T(0) || beta == T(1)) || n % L != 0 || t.cols % L != 0 || (trans_a && trans_b)) return false;
-  return blas ? !trans_a && k <= 384 && n <= 384 : true;
+  const bool small_operands = !trans_a && k <= 384 && n <= 384;
+  if (blas) return small_operands;
+  // Beside Eigen, everything; but B^T is packed on the caller's thread before the tiles start, which
+  // a few rows do not repay at large n or k (40x192x768 on 2 threads: 177 GFLOP/s against Eigen's 276).
+  return small_operands || !trans_b || m >= kMinRowsToPackLargeB;
 }
-
-// k per pass of the tiles when k is long or A is read transposed: a block's B rows (k x 2 vectors) and
-// A's cache lines (k of them when A is transposed: each holds the band's 6 values) stay in L1D
-// (16 + 8 KB at 128; 256 thrashed it: 0.53 of peak against 0.75, AVX-512, 48 KB L1D). A block's partial
-// sums wait in C and the next block continues them, so every element's k-sum still runs in order.
-constexpr int64_t kTileKBlock = 128, kTileWholeK = 384;
 
 // B^T packed [k, n] for the register tiles (B is [n, k] when trans_b): one pass per call, before the
 // tiles start, on the caller's thread.
@@ -133,7 +136,7 @@ void tiled_gemm(bool blas, bool register_tiles, bool trans_a, bool trans_b, int6
   }
   const Tiling t = tiling_for(m, n);
   Kernel kernel = blas ? Kernel::kBlas : Kernel::kEigen;
-  if (register_tiles && register_tiles_win(blas, trans_a, trans_b, n, k, beta, t)) kernel = Kernel::kRegisterTiles;
+  if (register_tiles && register_tiles_win(blas, trans_a, trans_b, m, n, k, beta, t)) kernel = Kernel::kRegisterTiles;
 #ifdef TDDM_WITH_OPENBLAS
   if (kernel == Kernel::kBlas) one_thread_per_call();
 #endif
@@ -210,7 +213,7 @@ const char* gemm_backend() {
     label = use_blas() ? blas + ", one thread per tile"
                        : eigen + " (" + blas + "'s " + openblas_get_corename() + " kernels are narrower than this AVX-512 build)";
 #endif
-    return label + "; register tiles for k, n <= 384";
+    return label + (use_blas() ? "; register tiles for k, n <= 384" : "; register tiles where n is whole vectors");
   }();
   return name.c_str();
 }
