@@ -43,28 +43,49 @@ std::vector<float> ramp_anchors(int M) {
   return a;
 }
 
-// The loss of a prediction equal to the ground truth of one sample (anchor 2's neighbourhood) on its
-// labelled anchor, except value `channel` of output point `point` (in [N, L + 1] order), off by d.
-LossTerms loss_with_one_value_off(const TrainConfig& c, int point, int channel, double d) {
-  const int M = c.model.decoder.anchors, N = c.model.decoder.segments, S = 80 / N + 1;
-  const auto anchors = ramp_anchors(M);
-  Objective obj(c, anchors, {-0.5f, 0, 1, 0});
-  const data::SceneBatch b = batch_near(anchors, {2});
-  Rng rng(1);
-  const NoisedInputs in = obj.noise(b, rng);
-  std::vector<float> traj(size_t(M) * N * S * 4, 0.0f);
-  const std::vector<float> target = obj.segment_targets(b);
-  const size_t labelled = size_t(in.label[0]) * N * S * 4;
-  std::copy(target.begin(), target.end(), traj.begin() + labelled);
-  traj[labelled + size_t(point) * 4 + size_t(channel)] += float(d);
+// An objective over ramp anchors, with one sample in anchor 2's neighbourhood and its noised inputs.
+struct OneSample {
+  explicit OneSample(const TrainConfig& c)
+      : M(c.model.decoder.anchors),
+        N(c.model.decoder.segments),
+        S(80 / N + 1),
+        obj(c, ramp_anchors(M), {-0.5f, 0, 1, 0}),
+        batch(batch_near(ramp_anchors(M), {2})) {
+    Rng rng(1);
+    in = obj.noise(batch, rng);
+  }
+  int M, N, S;
+  Objective obj;
+  data::SceneBatch batch;
+  NoisedInputs in;
+};
+
+// The sample's loss for decoder outputs traj [1, M, N S, 4] and logits [1, M]; the total is read
+// while its tape lives (the returned terms' Var is cleared: its tape is gone).
+std::pair<LossTerms, double> loss_of_outputs(const OneSample& s, const std::vector<float>& traj,
+                                             const std::vector<float>& logits) {
   ag::Tape<float> tape;
   nn::Registry reg;
   reg.finalize();
   nn::Context ctx{tape, reg};
-  std::vector<float> logits(size_t(M), 0.0f);
-  nn::DecoderOutput out{tape.constant_copy(traj.data(), ag::Shape{1, M, N * S, 4}),
-                        tape.constant_copy(logits.data(), ag::Shape{1, M})};
-  return obj.loss(ctx, out, b, in);
+  nn::DecoderOutput out{tape.constant_copy(traj.data(), ag::Shape{1, s.M, s.N * s.S, 4}),
+                        tape.constant_copy(logits.data(), ag::Shape{1, s.M})};
+  LossTerms t = s.obj.loss(ctx, out, s.batch, s.in);
+  const double total = t.total.value()[0];
+  t.total = {};
+  return {t, total};
+}
+
+// The loss of a prediction equal to the ground truth of one sample (anchor 2's neighbourhood) on its
+// labelled anchor, except value `channel` of output point `point` (in [N, L + 1] order), off by d.
+LossTerms loss_with_one_value_off(const TrainConfig& c, int point, int channel, double d) {
+  const OneSample s(c);
+  std::vector<float> traj(size_t(s.M) * s.N * s.S * 4, 0.0f);
+  const std::vector<float> target = s.obj.segment_targets(s.batch);
+  const size_t labelled = size_t(s.in.label[0]) * s.N * s.S * 4;
+  std::copy(target.begin(), target.end(), traj.begin() + labelled);
+  traj[labelled + size_t(point) * 4 + size_t(channel)] += float(d);
+  return loss_of_outputs(s, traj, std::vector<float>(size_t(s.M), 0.0f)).first;
 }
 
 }  // namespace
@@ -302,29 +323,17 @@ TEST(Objective, KeptSlotTermTrainsTheTopScoredSlotWhenItIsNotTheLabelledOne) {
   };
   const auto loss_of = [&](double weight, bool top_is_label) {
     j["loss"]["kept_slot"] = weight;
-    const TrainConfig c = train_config_from_json(j, "run.json");
-    const int M = c.model.decoder.anchors, N = c.model.decoder.segments, S = 80 / N + 1;
-    const auto anchors = ramp_anchors(M);
-    Objective obj(c, anchors, {-0.5f, 0, 1, 0});
-    const data::SceneBatch b = batch_near(anchors, {2});
-    Rng rng(1);
-    const NoisedInputs in = obj.noise(b, rng);
+    const OneSample s(train_config_from_json(j, "run.json"));
     // Every slot's plan is 0.5 off the expert in x; the labelled slot's is exact.
-    std::vector<float> target = obj.segment_targets(b), traj;
-    for (int m = 0; m < M; ++m)
-      for (size_t v = 0; v < target.size(); ++v) traj.push_back(target[v] + (m == in.label[0] || v % 4 ? 0.0f : 0.5f));
-    const int top = top_is_label ? int(in.label[0]) : int((in.label[0] + 1) % M);
-    std::vector<float> logits(size_t(M), 0.0f);
+    const std::vector<float> target = s.obj.segment_targets(s.batch);
+    std::vector<float> traj;
+    for (int m = 0; m < s.M; ++m)
+      for (size_t v = 0; v < target.size(); ++v) traj.push_back(target[v] + (m == s.in.label[0] || v % 4 ? 0.0f : 0.5f));
+    const int top = top_is_label ? int(s.in.label[0]) : int((s.in.label[0] + 1) % s.M);
+    std::vector<float> logits(size_t(s.M), 0.0f);
     logits[size_t(top)] = 3.0f;
-    ag::Tape<float> tape;
-    nn::Registry reg;
-    reg.finalize();
-    nn::Context ctx{tape, reg};
-    nn::DecoderOutput out{tape.constant_copy(traj.data(), ag::Shape{1, M, N * S, 4}),
-                          tape.constant_copy(logits.data(), ag::Shape{1, M})};
-    const LossTerms t = obj.loss(ctx, out, b, in);
-    // The terms' total lives on this tape: read it here, before the tape goes.
-    return Terms{t.l1, t.kept_slot, t.continuity + t.bce, t.total.value()[0], 0.5 * N * S / double(N * S * 4)};
+    const auto [t, total] = loss_of_outputs(s, traj, logits);
+    return Terms{t.l1, t.kept_slot, t.continuity + t.bce, total, 0.5 * s.N * s.S / double(s.N * s.S * 4)};
   };
   const Terms wrong = loss_of(2.0, false);  // expected: x off by 0.5 at every point, over all values
   EXPECT_NEAR(wrong.l1, 0.0, 1e-7);
