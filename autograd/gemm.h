@@ -25,7 +25,7 @@ template <class T>
 void gemm_eigen(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const T* A, const T* B, T beta, T* C);
 
 // Whether OpenBLAS's kernels for this CPU (openblas_get_corename(): "Haswell", "SkylakeX", ...) are
-// as wide as this build's vectors. Debian 12's OpenBLAS 0.3.21 knows no Zen 4 and runs its Haswell
+// as wide as this build's vectors. Debian 12's OpenBLAS 0.3.21 knows no AVX-512 EPYC and runs its Haswell
 // (AVX2) kernels there: 124 GFLOP/s against Eigen's AVX-512 183 on one core, so an AVX-512 build
 // keeps Eigen unless OpenBLAS has AVX-512 kernels for the CPU too. Fixed per machine, like the ISA.
 bool blas_kernels_as_wide_as_build(const std::string& corename);

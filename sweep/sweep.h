@@ -19,7 +19,7 @@ namespace tddm::sweep {
 // decodes only its part of a batch under MPI.
 // 3: attention on register tiles with a recomputed softmax, and the small GEMMs of linear layers on
 // register tiles (issue 22): the same math, rounded differently; on AVX-512 CPUs where OpenBLAS has
-// only AVX2 kernels (Zen 4 with Debian 12's 0.3.21), Eigen's products instead of OpenBLAS's.
+// only AVX2 kernels (an AVX-512 EPYC with Debian 12's 0.3.21), Eigen's products instead of OpenBLAS's.
 inline constexpr const char* kNumericsVersion = "3";
 
 // One KEY=V1,V2,... grid: the values are JSON (a bare word that is not JSON is a string).
