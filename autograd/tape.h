@@ -155,7 +155,12 @@ class Tape {
     } else {
       TDDM_CHECK(seed.shape() == root.value.shape(), "backward: seed ", seed.shape().str(), " vs output ",
                  root.value.shape().str());
-      for (int64_t i = 0; i < g.numel(); ++i) g[i] += seed[i];
+      // Raw pointers and a hoisted count: through g's own shape the loop re-read numel after every
+      // store and ran scalar (a tenth of bench ops' linear backward at 2240 x 192).
+      T* gd = g.data();
+      const T* sd = seed.data();
+      const int64_t count = g.numel();
+      for (int64_t i = 0; i < count; ++i) gd[i] += sd[i];
     }
     if (profiling_) profile_last_ = Clock::now();
     for (int id = out.id(); id >= 0; --id) {
