@@ -271,7 +271,7 @@ Var<T> attention(Var<T> q, Var<T> k, Var<T> v, const Tensor<T>& key_mask, Attent
   const int64_t tkp = d.Tkp, dhp = d.dhp;
   parallel_for(d.B * d.H, 4 * d.Tq * d.Tk * d.dh, [&](int64_t bh) {
     const HeadView<T> hv = head_view(d, bh, key_bias.data());
-    // Scratch: K^T sc [dh, Tkp], V [Tk, dhp], one row block's scores [24, Tkp] and output [24, dhp].
+    // Scratch: K^T sc [dh, Tkp], V [Tk, dhp], one row block's scores [48, Tkp] and output [48, dhp].
     T* kt = head_scratch<T>(size_t(d.dh * tkp + d.Tk * dhp + kRowBlock * (tkp + dhp)));
     T *vp = kt + d.dh * tkp, *S = vp + d.Tk * dhp, *tile = S + kRowBlock * tkp;
     pack_transposed(kv + hv.off_k, d.D, d.Tk, d.dh, tkp, sc, kt);

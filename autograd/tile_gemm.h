@@ -1,9 +1,10 @@
-// A small register-blocked GEMM for operands that sit in L1/L2: attention's per-head products
-// (a few hundred rows, head widths of 8 to 64). At these sizes a library GEMM spends much of its time
-// packing and dispatching; here the caller packs B once per head and A is read element by element
+// A small register-blocked GEMM for operands that sit in L1/L2: attention's per-head products (a few
+// hundred rows, head widths of 8 to 64) and, through autograd/gemm.cpp's tiles and k blocks, the
+// linear layers' products. At these sizes a library GEMM spends much of its time packing and
+// dispatching; here the caller packs B once (per head, or per call) and A is read element by element
 // (each element is broadcast into a vector register), so A may be any strided view, its transpose
 // included, at no cost. Eigen's packet primitives give the vector width and FMA of the build's target
-// (AVX2 + FMA: 8 floats or 4 doubles), so one template serves float and double.
+// (AVX2 + FMA: 8 floats or 4 doubles; AVX-512: 16 or 8), so one template serves float and double.
 //
 //   C [M, N] = A B (or C += A B: tile_gemm_acc),  A(r, k) = A[r * a_row + k * a_col],  B row-major [K, ldb] with N <= ldb,
 //   C row-major with row stride ldc >= N. N must be a multiple of tile_lanes<T>() (pad B with zeros).
@@ -32,7 +33,8 @@ constexpr int64_t round_to_lanes(int64_t n) {
 namespace detail {
 
 // MR rows x NV vectors of C: MR * NV accumulators stay in registers for the whole k loop
-// (6 x 2 = 12 of AVX2's 16; one B row's NV vectors and one broadcast take the rest).
+// (6 x 2 = 12 of AVX2's 16 vector registers, of AVX-512's 32; one B row's NV vectors and one
+// broadcast take the rest).
 template <class T, int MR, int NV, bool Acc>
 inline void tile_kernel(int64_t K, const T* A, int64_t a_row, int64_t a_col, const T* B, int64_t ldb, T* C,
                         int64_t ldc) {

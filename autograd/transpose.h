@@ -1,5 +1,5 @@
 // Matrix transposes through registers: whole L x L blocks (L = the vector width: 8 floats or 4
-// doubles with AVX2) are loaded as L vectors, transposed in registers (Eigen's ptranspose) and
+// doubles with AVX2, 16 or 8 with AVX-512) are loaded as L vectors, transposed in registers (Eigen's ptranspose) and
 // stored as L vectors; the edges go element by element. 2-2.5x a plain strided loop at the mixers'
 // shapes (tokens x channels of 24 x 48). Each element is one copy or one add: exact, and so
 // independent of how the caller splits the work.

@@ -95,8 +95,8 @@ def step_table(out):
             o, n, p = old.get(("tddm", t)), new.get(("tddm", t)), new.get(("torch", t))
             if n is None:
                 continue
-            print(f"| {model} | {batch} | {t} | {o[0] if o else '-'} | {n[0]} | {p[0] if p else '-'} | "
-                  f"{p[0] / n[0]:.2f} | {n[3]:.2f} |" if p else f"| {model} | {batch} | {t} | {o[0] if o else '-'} | {n[0]} | - | - | {n[3]:.2f} |")
+            torch_ms, ratio = (p[0], f"{p[0] / n[0]:.2f}") if p else ("-", "-")
+            print(f"| {model} | {batch} | {t} | {o[0] if o else '-'} | {n[0]} | {torch_ms} | {ratio} | {n[3]:.2f} |")
     print()
     print("| model | batch | 1 thread ms, one core busy | 2 threads ms, one core busy | 2 threads / 1 thread |\n|---|---|---|---|---|")
     for name, model, batch in (("small_b32", "small", 32), ("small_b64", "small", 64), ("paper_b32", "paper", 32)):
