@@ -11,6 +11,7 @@
 #include "infer/planner.h"
 #include "sim/evaluate.h"
 #include "sweep/sweep.h"
+#include "train/stages.h"
 #include "train/export.h"
 #include "train/stages.h"
 #include "util/dist.h"
@@ -177,13 +178,14 @@ void print_projection(const std::vector<Job>& todo, const std::vector<json>& led
   for (const auto& t : targets) scenarios += t.scenarios;
   std::set<std::string> trainings;
   double train_s = 0;
-  int unprojected = 0;  // epoch budgets: their step count depends on the data's size
+  int unprojected = 0;  // epoch or time budgets only: their step count depends on the data's size or the machine
   for (const auto& j : todo)
     if (!file_exists(runs_dir + "/" + j.train_hash + "/model/config.json") && trainings.insert(j.train_hash).second) {
-      if (j.train.steps > 0) train_s += double(j.train.steps * j.train.batch_size) / sps;
+      const int64_t samples = train::planned_samples(j.train);
+      if (samples > 0) train_s += double(samples) / sps;
       else ++unprojected;
     }
-  if (unprojected > 0) std::printf("sweep: %d trainings with an epoch budget are left out of the projection\n", unprojected);
+  if (unprojected > 0) std::printf("sweep: %d trainings with an epoch or time budget only are left out of the projection\n", unprojected);
   const double eval_s = double(todo.size() * scenarios * o.modes.size()) * eval_per;
   std::printf("sweep: %zu (cell, seed) to run: %zu trainings (%.2f h at %.0f samples/s), %zu evaluations of %zu scenarios x "
               "%zu modes (%.2f h); projected %.2f h%s\n",

@@ -101,6 +101,7 @@ const Fields<TrainConfig>& train_fields() {
           .add("shards", &C::shards, at_least(1))
           .add("steps", &C::steps, at_least<int64_t>(0))
           .add("epochs", &C::epochs, at_least(0.0))
+          .add("end_step", &C::end_step, at_least<int64_t>(0))
           .add("time_limit_s", &C::time_limit_s, at_least(0.0))
           .add("seed", &C::seed)
           .add("threads", &C::threads, within(0, max_threads()))
@@ -162,6 +163,8 @@ json resolve_model(const json& model, const std::string& config_path, std::strin
 
 // The rules that involve more than one key (each key's own range is in train_fields()).
 void validate(const TrainConfig& c, const std::string& src) {
+  TDDM_CHECK(c.end_step == 0 || c.steps == 0 || c.end_step <= c.steps, src, ": key 'end_step' (", c.end_step,
+             ") must lie within the schedule's 'steps' (", c.steps, ")");
   TDDM_CHECK(c.shards <= c.batch_size, src, ": key 'shards' must lie in [1, batch_size]");
   TDDM_CHECK(c.steps > 0 || c.epochs > 0 || c.time_limit_s > 0, src, ": set 'steps', 'epochs' or 'time_limit_s'");
   TDDM_CHECK(c.objective.t_min < c.objective.t_max, src, ": keys 'diffusion.t_min' < 'diffusion.t_max' <= 1 required");

@@ -72,6 +72,7 @@ struct TrainConfig {
   int shards = 2;          // data-parallel micro-batches per step (fixes the arithmetic, not the threads)
   int64_t steps = 0;       // > 0: train this many steps ...
   double epochs = 0;       // ... else this many epochs
+  int64_t end_step = 0;    // > 0: end the run at this step of its schedule (a cut schedule; 0 = its end)
   double time_limit_s = 0; // wall-clock limit (0 = none): stop, checkpoint, finish
   uint64_t seed = 3407;
   int threads = 0;         // 0 = all cores

@@ -72,6 +72,21 @@ std::string final_run_dir(const std::string& run_dir) {
   return stage_dir(run_dir, j["stages"].size());
 }
 
+int64_t planned_samples(const TrainConfig& cfg) {
+  auto samples = [](const TrainConfig& c) -> int64_t {
+    if (c.steps <= 0) return 0;  // a time limit only shortens a step budget: the steps bound it
+    return (c.end_step > 0 ? c.end_step : c.steps) * c.batch_size;
+  };
+  if (cfg.stages.empty()) return samples(cfg);
+  int64_t total = 0;
+  for (size_t k = 1; k <= cfg.stages.size(); ++k) {
+    const int64_t n = samples(stage_config(cfg, "planned", k));
+    if (n == 0) return 0;
+    total += n;
+  }
+  return total;
+}
+
 bool run_started(const std::string& out) {
   if (file_exists((fs::path(out) / "checkpoint.h5").string())) return true;
   const std::string cfg = (fs::path(out) / "config.json").string();

@@ -19,6 +19,9 @@ std::string stage_dir(const std::string& out, size_t k);
 TrainConfig stage_config(const TrainConfig& base, const std::string& out, size_t k);
 // The folder whose checkpoints hold a run's model: the run folder itself, or a staged run's last stage.
 std::string final_run_dir(const std::string& run_dir);
+// The steps x batch a run trains, over all its stages (each to its end_step, else its steps); 0 when
+// a stage's budget is in epochs or time only (its step count depends on the data or the machine).
+int64_t planned_samples(const TrainConfig& cfg);
 // Whether `out` holds a run that --resume can continue (a checkpoint, or a staged run's config).
 bool run_started(const std::string& out);
 

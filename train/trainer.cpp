@@ -63,7 +63,8 @@ struct Trainer::Impl {
   std::vector<data::SceneBatch> val;
   AdamW adam;
   TrainState state;
-  int64_t total_steps = 0;
+  int64_t total_steps = 0;  // the schedule's length (the learning rate's horizon)
+  int64_t end_step = 0;     // where this run ends: total_steps, or earlier for a cut schedule
 
   std::string path(const std::string& name) const { return (std::filesystem::path(out) / name).string(); }
 };
@@ -117,6 +118,7 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
   s.total_steps = s.cfg.steps > 0 ? s.cfg.steps
                   : s.cfg.epochs > 0 ? int64_t(std::ceil(s.cfg.epochs * double(s.loader->batches_per_epoch())))
                                      : std::numeric_limits<int64_t>::max() / 2;
+  s.end_step = s.cfg.end_step > 0 ? std::min(s.cfg.end_step, s.total_steps) : s.total_steps;
 
   // Validation batches: evenly spaced samples of the validation files (of the training files if none).
   data::LoaderOptions vo = lo;
@@ -191,7 +193,7 @@ TrainResult Trainer::run(int64_t stop_after) {
   g_interrupted = false;
   auto previous = std::signal(SIGINT, on_sigint);
   const int64_t start_step = s.state.step;
-  const int64_t todo = s.total_steps - start_step;
+  const int64_t todo = s.end_step - start_step;
   Progress bar(cfg.steps > 0 || cfg.epochs > 0 ? todo : 0, "train", cfg.progress && writer);
   Timer session;
   auto checkpoint = [&] {
@@ -217,7 +219,7 @@ TrainResult Trainer::run(int64_t stop_after) {
   double comm_seconds = 0;  // in collectives since the last metrics line (MPI), over comm_steps steps
   double exchange_seconds = 0;  // of those, in the gradient exchange itself
   int64_t comm_steps = 0;
-  while (s.state.step < s.total_steps) {
+  while (s.state.step < s.end_step) {
     // Rank 0's clock and signals decide for every rank, so that all stop at the same step.
     int stop = g_interrupted || (cfg.time_limit_s > 0 && s.state.elapsed_s + session.seconds() >= cfg.time_limit_s);
     if (distributed) dist::broadcast(&stop, sizeof stop, 0);
@@ -255,7 +257,7 @@ TrainResult Trainer::run(int64_t stop_after) {
     const double sps = double(session_samples) / std::max(1e-9, train_seconds);
     bar.advance(1, cat("loss ", std::to_string(loss).substr(0, 6), " lr ", lr, " ", int(sps), " samples/s"));
 
-    const bool at_end = s.state.step == s.total_steps;
+    const bool at_end = s.state.step == s.end_step;
     if (s.state.step % cfg.log_every == 0 || at_end) {
       const RunningSums& r = s.state.running;
       const double n = double(std::max<int64_t>(1, r.count));

@@ -4,3 +4,4 @@ tddm_add_test(test_trainer SOURCES test_trainer.cpp LIBS tddm_train tddm_infer t
 tddm_add_test(test_checkpoint SOURCES test_checkpoint.cpp LIBS tddm_train)
 tddm_add_test(test_prepare SOURCES test_prepare.cpp LIBS tddm_train tddm_world)
 tddm_add_test(test_stages SOURCES test_stages.cpp LIBS tddm_train tddm_infer tddm_world)
+tddm_add_test(test_recipes SOURCES test_recipes.cpp LIBS tddm_train tddm_infer tddm_world)
