@@ -33,13 +33,16 @@ PlannersBench run_planners_bench(const PlannersBenchOptions& o) {
   PlannersBench out;
   out.scenarios = std::min(o.count, file.size());
   const int restore = num_threads();
-  set_num_threads(1);
-  for (const std::string& spec : o.planners) {
-    const PlannerSpec p = parse_planner_spec(spec);
-    const bool learnt = p.name.rfind("tddm", 0) == 0;
-    TimedPlanner planner(sim::make_planner(p.name, {learnt ? o.model : "", p.overrides}));
-    for (size_t i = 0; i < out.scenarios; ++i) sim::simulate(file.read(i), planner);
-    out.rows.push_back({spec, planner.call_ms().size(), percentile(planner.call_ms(), 50), percentile(planner.call_ms(), 99)});
+  for (const int threads : o.threads) {
+    set_num_threads(checked_threads(threads, "bench planners: threads"));
+    for (const std::string& spec : o.planners) {
+      const PlannerSpec p = parse_planner_spec(spec);
+      const bool learnt = p.name.rfind("tddm", 0) == 0;
+      TimedPlanner planner(sim::make_planner(p.name, {learnt ? o.model : "", p.overrides}));
+      for (size_t i = 0; i < out.scenarios; ++i) sim::simulate(file.read(i), planner);
+      out.rows.push_back({spec, threads, planner.call_ms().size(), percentile(planner.call_ms(), 50),
+                          percentile(planner.call_ms(), 99)});
+    }
   }
   set_num_threads(restore);
   return out;

@@ -39,10 +39,12 @@ struct PlannersBenchOptions {
   std::string model;      // model folder, for the planners whose name starts with "tddm"
   std::vector<std::string> planners{"tddm", "tddm-hybrid", "pdm-closed"};
   size_t count = 4;       // scenarios simulated per planner
+  std::vector<int> threads{1};  // thread counts, each planner measured at each (the kernels' and the scorer's)
 };
 
 struct PlannerRow {
   std::string planner;  // the spec as given
+  int threads = 1;
   size_t calls;
   double median_ms, p99_ms;
 };
@@ -52,7 +54,8 @@ struct PlannersBench {
   std::vector<PlannerRow> rows;
 };
 
-// Runs on the calling thread with OpenMP set to one thread (restored after).
+// Runs on the calling thread with the thread count set to each of o.threads in turn (restored after):
+// a row per planner and thread count, planners one after another at each count.
 PlannersBench run_planners_bench(const PlannersBenchOptions& o);
 
 }  // namespace tddm::bench

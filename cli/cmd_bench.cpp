@@ -190,15 +190,15 @@ void add_plan(CLI::App& bench_cmd) {
 }
 
 void print_planners(const bench::PlannersBenchOptions& o, const bench::PlannersBench& b, bool json) {
-  std::printf("planning calls in closed loop (NR), first %zu scenarios of %s, 1 thread, %s\n", b.scenarios,
-              o.scenarios.c_str(), bench::cpu_model().c_str());
-  if (!json) std::printf("%-56s %7s %10s %10s\n", "planner", "calls", "median ms", "p99 ms");
+  std::printf("planning calls in closed loop (NR), first %zu scenarios of %s, %s\n", b.scenarios, o.scenarios.c_str(),
+              bench::cpu_model().c_str());
+  if (!json) std::printf("%-56s %7s %7s %10s %10s\n", "planner", "threads", "calls", "median ms", "p99 ms");
   for (const auto& r : b.rows)
     if (json)
-      std::printf("{\"planner\": \"%s\", \"calls\": %zu, \"median_ms\": %.3f, \"p99_ms\": %.3f}\n", r.planner.c_str(),
-                  r.calls, r.median_ms, r.p99_ms);
+      std::printf("{\"planner\": \"%s\", \"threads\": %d, \"calls\": %zu, \"median_ms\": %.3f, \"p99_ms\": %.3f}\n",
+                  r.planner.c_str(), r.threads, r.calls, r.median_ms, r.p99_ms);
     else
-      std::printf("%-56s %7zu %10.2f %10.2f\n", r.planner.c_str(), r.calls, r.median_ms, r.p99_ms);
+      std::printf("%-56s %7d %7zu %10.2f %10.2f\n", r.planner.c_str(), r.threads, r.calls, r.median_ms, r.p99_ms);
 }
 
 void add_planners(CLI::App& bench_cmd) {
@@ -209,6 +209,10 @@ void add_planners(CLI::App& bench_cmd) {
   cmd->add_option("--model", o.model, "model folder for the learnt planners");
   cmd->add_option("--planners", o.planners, "planners, repeatable: NAME or NAME:KEY=VALUE;KEY=VALUE")->capture_default_str();
   cmd->add_option("--count", o.count, "scenarios simulated per planner")->capture_default_str();
+  cmd->add_option("--threads", o.threads, "thread counts to measure (each planner at each)")
+      ->delimiter(',')
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
   cmd->add_flag("--json", json, "one JSON object per line");
   cmd->callback([] { print_planners(o, bench::run_planners_bench(o), json); });
 }

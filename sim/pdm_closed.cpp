@@ -4,10 +4,12 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <omp.h>
 
 #include "sim/baselines.h"
 #include "sim/proposals.h"
 #include "util/error.h"
+#include "util/loop_pool.h"
 
 namespace tddm::sim {
 
@@ -242,68 +244,96 @@ void PdmClosedPlanner::add_idm_timed(const data::WorldSnapshot& snap, const std:
   }
 }
 
-void PdmClosedPlanner::score(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents,
-                             double prior_weight) {
+// The tracks the ego touches now have collided already (and are left out from now on).
+void PdmClosedPlanner::note_collided_now(const data::WorldSnapshot& snap, const std::vector<AgentFrame>& agents_now) {
+  const data::Box ego_now = data::ego_box(snap.ego(), snap.ego_geometry);
+  for (const auto& a : agents_now)
+    if (data::boxes_overlap(ego_now, a.state.box())) collided_.push_back(a.id);
+}
+
+// One proposal's terms from its roll-out: the multipliers (collision, drivable area, direction),
+// TTC, comfort with the ego's recent motion, and the raw progress along the centreline. Reads the
+// planner's state only; `query` is the calling block's memo.
+void PdmClosedPlanner::score_alone(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents,
+                                   const LatticeMapQuery& query, PdmProposal& pr) const {
   const data::VehicleGeometry& g = snap.ego_geometry;
   const int window = int(std::lround(metric_params_.direction_window_s / kDt));
   const double ego_radius = 0.5 * (g.length + g.width);
-  // Tracks touching the ego now have collided already (and are left out from now on).
-  const data::Box ego_now = data::ego_box(snap.ego(), g);
-  for (const auto& a : agents[0])
-    if (data::boxes_overlap(ego_now, a.state.box())) collided_.push_back(a.id);
-  // The ego's past states before the current one, for the comfort check.
+  const auto& states = pr.simulated;
+  std::vector<EgoMapInfo> info;
+  info.reserve(states.size());
+  for (const auto& e : states) info.push_back(ego_map_info(query, e, g, /*speed_limit=*/false));
+
+  std::vector<CollisionEvent> events;
+  std::vector<int64_t> collided = collided_;
+  double ttc = 1e9, outside = 0;
+  for (size_t j = 0; j < states.size(); ++j) {
+    const data::Box box = data::ego_box(states[j], g);
+    std::vector<int64_t> touching;
+    for (const AgentFrame& a : agents[j]) {
+      // Bounding circles first: most agents are far from the ego.
+      const double dx = a.state.x - box.center.x, dy = a.state.y - box.center.y;
+      const double reach = ego_radius + 0.5 * (a.state.length + a.state.width);
+      if (dx * dx + dy * dy > reach * reach) continue;
+      if (!data::boxes_overlap(box, a.state.box())) continue;
+      touching.push_back(a.id);
+      if (std::find(collided.begin(), collided.end(), a.id) != collided.end()) continue;
+      collided.push_back(a.id);
+      CollisionEvent e;
+      e.step = int(j), e.track_id = a.id, e.type = a.type;
+      e.kind = classify_collision(states[j], box, a.state, metric_params_);
+      e.at_fault = collision_at_fault(e.kind, info[j]);
+      if (e.at_fault) pr.time_to_collision = std::min(pr.time_to_collision, kDt * double(j));
+      events.push_back(e);
+    }
+    ttc = std::min(ttc, time_to_collision(states[j], g, info[j], agents[j], touching, ttc_params_));
+    outside = std::max(outside, info[j].outside_drivable);
+  }
+  pr.metric.collision = collision_score(events, metric_params_);
+  pr.metric.drivable = outside >= metric_params_.max_outside_drivable ? 0.0 : 1.0;
+  pr.metric.direction = direction_score(worst_reverse_progress(direction_progress(query, states, g), window), metric_params_);
+  const bool at_fault = pr.time_to_collision < 1e8;
+  pr.metric.ttc = (ttc < metric_params_.ttc_threshold || at_fault) ? 0.0 : 1.0;
+  // The ego's past states before the current one, then the roll-out: the comfort check's window.
   const auto& history = snap.ego_history;
   const size_t past = std::min(size_t(p_.comfort_history), history.empty() ? 0 : history.size() - 1);
   std::vector<EgoState> motion;
+  motion.reserve(past + states.size());
   if (past > 0) motion.assign(history.end() - 1 - std::ptrdiff_t(past), history.end() - 1);
+  motion.insert(motion.end(), states.begin(), states.end());
+  pr.metric.comfort = comfort_violation(motion, kDt, metric_params_, past).empty() ? 1.0 : 0.0;
+  const Vec2 c0 = data::ego_box(states.front(), g).center, c1 = data::ego_box(states.back(), g).center;
+  pr.raw_progress = paths_[0].project(c1).s - paths_[0].project(c0).s;
+}
 
+// Every proposal simulated and given its terms. Distinct plans run in parallel, block b taking every
+// blocks-th of them with its own map memo (a memo only caches: which block fills which cell changes no
+// result, so the bits do not depend on the thread count); twins copy their original's.
+void PdmClosedPlanner::simulate_and_score(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents) {
+  std::vector<size_t> distinct;
+  for (size_t i = 0; i < proposals_.size(); ++i)
+    if (proposals_[i].same_as < 0) distinct.push_back(i);
+  const int threads = omp_in_parallel() ? 1 : omp_get_max_threads();
+  const size_t blocks = std::max<size_t>(1, std::min(distinct.size(), size_t(std::max(1, threads))));
+  while (block_queries_.size() + 1 < blocks) block_queries_.push_back(std::make_unique<LatticeMapQuery>(*snap.map));
+  for_each_item(int64_t(blocks), threads, [&](int64_t b) {
+    const LatticeMapQuery& query = b == 0 ? *map_query_ : *block_queries_[size_t(b) - 1];
+    for (size_t k = size_t(b); k < distinct.size(); k += blocks) {
+      PdmProposal& pr = proposals_[distinct[k]];
+      simulate(snap, pr);
+      score_alone(snap, agents, query, pr);
+    }
+  });
   for (PdmProposal& pr : proposals_) {
-    if (pr.same_as >= 0) {  // the same roll-out as an earlier proposal's: the same terms
-      const PdmProposal& twin = proposals_[size_t(pr.same_as)];
-      pr.metric = twin.metric, pr.time_to_collision = twin.time_to_collision, pr.raw_progress = twin.raw_progress;
-      continue;
-    }
-    const auto& states = pr.simulated;
-    std::vector<EgoMapInfo> info;
-    info.reserve(states.size());
-    for (const auto& e : states) info.push_back(ego_map_info(*map_query_, e, g, /*speed_limit=*/false));
-
-    std::vector<CollisionEvent> events;
-    std::vector<int64_t> collided = collided_;
-    double ttc = 1e9, outside = 0;
-    for (size_t j = 0; j < states.size(); ++j) {
-      const data::Box box = data::ego_box(states[j], g);
-      std::vector<int64_t> touching;
-      for (const AgentFrame& a : agents[j]) {
-        // Bounding circles first: most agents are far from the ego.
-        const double dx = a.state.x - box.center.x, dy = a.state.y - box.center.y;
-        const double reach = ego_radius + 0.5 * (a.state.length + a.state.width);
-        if (dx * dx + dy * dy > reach * reach) continue;
-        if (!data::boxes_overlap(box, a.state.box())) continue;
-        touching.push_back(a.id);
-        if (std::find(collided.begin(), collided.end(), a.id) != collided.end()) continue;
-        collided.push_back(a.id);
-        CollisionEvent e;
-        e.step = int(j), e.track_id = a.id, e.type = a.type;
-        e.kind = classify_collision(states[j], box, a.state, metric_params_);
-        e.at_fault = collision_at_fault(e.kind, info[j]);
-        if (e.at_fault) pr.time_to_collision = std::min(pr.time_to_collision, kDt * double(j));
-        events.push_back(e);
-      }
-      ttc = std::min(ttc, time_to_collision(states[j], g, info[j], agents[j], touching, ttc_params_));
-      outside = std::max(outside, info[j].outside_drivable);
-    }
-    pr.metric.collision = collision_score(events, metric_params_);
-    pr.metric.drivable = outside >= metric_params_.max_outside_drivable ? 0.0 : 1.0;
-    pr.metric.direction = direction_score(worst_reverse_progress(direction_progress(*map_query_, states, g), window), metric_params_);
-    const bool at_fault = pr.time_to_collision < 1e8;
-    pr.metric.ttc = (ttc < metric_params_.ttc_threshold || at_fault) ? 0.0 : 1.0;
-    motion.resize(past);
-    motion.insert(motion.end(), states.begin(), states.end());
-    pr.metric.comfort = comfort_violation(motion, kDt, metric_params_, past).empty() ? 1.0 : 0.0;
-    const Vec2 c0 = data::ego_box(states.front(), g).center, c1 = data::ego_box(states.back(), g).center;
-    pr.raw_progress = paths_[0].project(c1).s - paths_[0].project(c0).s;
+    if (pr.same_as < 0) continue;
+    const PdmProposal& twin = proposals_[size_t(pr.same_as)];
+    pr.simulated = twin.simulated;
+    pr.metric = twin.metric, pr.time_to_collision = twin.time_to_collision, pr.raw_progress = twin.raw_progress;
   }
+}
+
+// The weighted score of every proposal from its terms.
+void PdmClosedPlanner::rank(double prior_weight) {
   // Progress normalised by the best progress among proposals that pass the multipliers.
   // The prior term, likewise relative to the call's best prior.
   double best = 0, top_prior = 0;
@@ -409,7 +439,10 @@ Trajectory PdmClosedPlanner::plan_with(const data::WorldSnapshot& snap, const st
                                        const ProposalMix& mix) {
   proposals_.clear();
   chosen_ = -1;
-  if (!map_query_ || &map_query_->map() != snap.map) map_query_ = std::make_unique<LatticeMapQuery>(*snap.map);
+  if (!map_query_ || &map_query_->map() != snap.map) {
+    map_query_ = std::make_unique<LatticeMapQuery>(*snap.map);
+    block_queries_.clear();
+  }
   braked_ = false;
   const EgoState& ego = snap.ego();
   if (!update_paths(snap)) {  // off the lane graph: no centreline to measure progress on
@@ -448,11 +481,9 @@ Trajectory PdmClosedPlanner::plan_with(const data::WorldSnapshot& snap, const st
   add_idm_timed(snap, external, mix, agents);
   TDDM_CHECK(!proposals_.empty(), "pdm-closed: no proposals to score (centreline off and no external proposals)");
   mark_identical_plans(proposals_);
-  for (PdmProposal& pr : proposals_) {
-    if (pr.same_as < 0) simulate(snap, pr);
-    else pr.simulated = proposals_[size_t(pr.same_as)].simulated;
-  }
-  score(snap, agents, mix.prior_weight);
+  note_collided_now(snap, agents[0]);
+  simulate_and_score(snap, agents);
+  rank(mix.prior_weight);
 
   const size_t best = best_proposal();
   if (proposals_[best].time_to_collision <= p_.brake_time && ego.vx <= p_.brake_max_speed) {

@@ -124,6 +124,7 @@ class PdmClosedPlanner : public Planner {
     collided_.clear();
     paths_.clear();
     map_query_.reset();
+    block_queries_.clear();
     previous_.clear();
   }
   Trajectory plan(const data::WorldSnapshot& snap) override { return plan_with(snap, {}, {}); }
@@ -151,7 +152,11 @@ class PdmClosedPlanner : public Planner {
   void add_idm_timed(const data::WorldSnapshot& snap, const std::vector<ExternalProposal>& external, const ProposalMix& mix,
                      const std::vector<std::vector<AgentFrame>>& agents);
   void simulate(const data::WorldSnapshot& snap, PdmProposal& proposal) const;
-  void score(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents, double prior_weight);
+  void note_collided_now(const data::WorldSnapshot& snap, const std::vector<AgentFrame>& agents_now);
+  void score_alone(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents,
+                   const LatticeMapQuery& query, PdmProposal& proposal) const;
+  void simulate_and_score(const data::WorldSnapshot& snap, const std::vector<std::vector<AgentFrame>>& agents);
+  void rank(double prior_weight);
   size_t best_proposal() const;
   double consistency(const std::vector<data::EgoState>& simulated) const;
   Trajectory brake_plan(const data::EgoState& ego) const;
@@ -160,6 +165,7 @@ class PdmClosedPlanner : public Planner {
   MetricParams metric_params_, ttc_params_;
   LqrTracker tracker_;
   std::unique_ptr<LatticeMapQuery> map_query_;  // lane membership and drivable area, memoised per scenario
+  std::vector<std::unique_ptr<LatticeMapQuery>> block_queries_;  // the same for parallel blocks 1, 2, ...
   std::vector<LanePath> paths_;                 // the centreline, then one per lateral offset
   std::vector<LanePath> coarse_paths_;          // the same with points every 5 m
   RouteFollower route_;

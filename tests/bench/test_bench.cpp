@@ -216,9 +216,12 @@ TEST(BenchPlanners, TimesEveryPlanningCallAndPassesPlansThrough) {
   o.scenarios = path;
   o.planners = {"constant-velocity", "idm"};
   o.count = 5;  // more than the file holds: all of it
+  o.threads = {1, 2};
   const PlannersBench b = run_planners_bench(o);
   EXPECT_EQ(b.scenarios, 2u);
-  ASSERT_EQ(b.rows.size(), 2u);
+  ASSERT_EQ(b.rows.size(), 4u);  // each planner at each thread count
+  EXPECT_EQ(b.rows[0].threads, 1);
+  EXPECT_EQ(b.rows[3].threads, 2);
   const data::ScenarioFile file(path);
   const size_t calls = size_t(sim::simulated_steps(file.read(0)) + sim::simulated_steps(file.read(1)));
   for (const PlannerRow& r : b.rows) {
@@ -226,6 +229,7 @@ TEST(BenchPlanners, TimesEveryPlanningCallAndPassesPlansThrough) {
     EXPECT_LE(r.median_ms, r.p99_ms);
   }
   EXPECT_EQ(b.rows[1].planner, "idm");
+  EXPECT_EQ(b.rows[3].planner, "idm");
   o.planners = {"idm:no_such_key=1"};
   EXPECT_NE(error_of([&] { run_planners_bench(o); }).find("no_such_key"), std::string::npos);
   std::filesystem::remove(path);

@@ -1,6 +1,8 @@
 // PDM-Closed on hand-built situations: proposals, the offset paths, red lights, the emergency brake.
 #include <gtest/gtest.h>
 
+#include <omp.h>
+
 #include <cmath>
 
 #include "sim/baselines.h"
@@ -106,6 +108,29 @@ TEST(PdmClosed, SwervesWithinItsLanePastAProtrudingCar) {
   EXPECT_GT(pdm_run.log.ego.back().x, 150.0);  // well past the car at x = 120
   EXPECT_GT(pdm_m.score, idm_m.score);
   EXPECT_LT(idm_m.progress_ratio, 0.8);
+}
+
+// The proposals are simulated and scored in parallel blocks, each with its own map memo: a whole
+// closed-loop run past the protruding car gives the same bits on one thread and on two.
+TEST(PdmClosed, TheSameRunOnOneThreadAndOnTwo) {
+  auto parked = constant_track(1, AgentType::Vehicle, 120, -3.5 + 0.8 - 1.0, 0, 0, 4.5, 2.0);
+  auto s = make_scenario(straight_road(1, 1, 400, 15), drive_straight(10, -1.75, 10), {parked}, {1});
+  const int threads_before = omp_get_max_threads();
+  auto run_on = [&](int threads) {
+    omp_set_num_threads(threads);
+    PdmClosedPlanner pdm;
+    return simulate(s, pdm).log.ego;
+  };
+  const auto one = run_on(1), two = run_on(2);
+  omp_set_num_threads(threads_before);
+  ASSERT_EQ(one.size(), two.size());
+  for (size_t k = 0; k < one.size(); ++k) {
+    ASSERT_EQ(one[k].x, two[k].x) << "step " << k;
+    ASSERT_EQ(one[k].y, two[k].y) << "step " << k;
+    ASSERT_EQ(one[k].heading, two[k].heading) << "step " << k;
+    ASSERT_EQ(one[k].vx, two[k].vx) << "step " << k;
+  }
+  EXPECT_GT(one.back().x, 150.0);  // it did swerve past the car: the run is not a trivial one
 }
 
 TEST(PdmClosed, StopsAtARedLight) {
