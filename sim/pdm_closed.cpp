@@ -244,6 +244,12 @@ void PdmClosedPlanner::add_idm_timed(const data::WorldSnapshot& snap, const std:
   }
 }
 
+// The threads the scorer's parallel parts may use: the caller's setting, one inside an OpenMP team
+// (simulate --jobs runs a planner per thread, each set to one).
+namespace {
+int scorer_threads() { return omp_in_parallel() ? 1 : omp_get_max_threads(); }
+}  // namespace
+
 // The tracks the ego touches now have collided already (and are left out from now on).
 void PdmClosedPlanner::note_collided_now(const data::WorldSnapshot& snap, const std::vector<AgentFrame>& agents_now) {
   const data::Box ego_now = data::ego_box(snap.ego(), snap.ego_geometry);
@@ -313,7 +319,7 @@ void PdmClosedPlanner::simulate_and_score(const data::WorldSnapshot& snap, const
   std::vector<size_t> distinct;
   for (size_t i = 0; i < proposals_.size(); ++i)
     if (proposals_[i].same_as < 0) distinct.push_back(i);
-  const int threads = omp_in_parallel() ? 1 : omp_get_max_threads();
+  const int threads = scorer_threads();
   const size_t blocks = std::max<size_t>(1, std::min(distinct.size(), size_t(std::max(1, threads))));
   while (block_queries_.size() + 1 < blocks) block_queries_.push_back(std::make_unique<LatticeMapQuery>(*snap.map));
   for_each_item(int64_t(blocks), threads, [&](int64_t b) {
@@ -457,17 +463,19 @@ Trajectory PdmClosedPlanner::plan_with(const data::WorldSnapshot& snap, const st
 
   const int plan_steps = int(std::lround(p_.plan_horizon / kDt));
   const auto agents = forecast(snap, plan_steps);
-  if (mix.centreline) {
+  if (mix.centreline) {  // path-major, as the offsets and factors are listed; built in parallel
     const double speed_limit = lane_speed_limit(snap);
-    for (size_t pi = 0; pi < p_.lateral_offsets.size(); ++pi) {
-      const PathOccupancy occ = occupancy(snap, int(pi) + 1, agents);
-      for (size_t si = 0; si < p_.speed_factors.size(); ++si) {
-        PdmProposal pr;
-        pr.path = int(pi), pr.speed = int(si);
-        pr.plan = idm_rollout(snap, int(pi) + 1, p_.speed_factors[si] * speed_limit, occ);
-        proposals_.push_back(std::move(pr));
-      }
-    }
+    const size_t paths = p_.lateral_offsets.size(), speeds = p_.speed_factors.size();
+    std::vector<PathOccupancy> occ(paths);
+    for_each_item(int64_t(paths), scorer_threads(), [&](int64_t pi) { occ[size_t(pi)] = occupancy(snap, int(pi) + 1, agents); });
+    std::vector<PdmProposal> centre(paths * speeds);
+    for_each_item(int64_t(centre.size()), scorer_threads(), [&](int64_t k) {
+      const size_t pi = size_t(k) / speeds, si = size_t(k) % speeds;
+      PdmProposal& pr = centre[size_t(k)];
+      pr.path = int(pi), pr.speed = int(si);
+      pr.plan = idm_rollout(snap, int(pi) + 1, p_.speed_factors[si] * speed_limit, occ[pi]);
+    });
+    for (PdmProposal& pr : centre) proposals_.push_back(std::move(pr));
   }
   TDDM_CHECK(mix.external_timing || !mix.idm_speed_factors.empty(),
              "pdm-closed: external proposals without their own timing need IDM speed factors");
