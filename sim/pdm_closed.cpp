@@ -244,9 +244,9 @@ void PdmClosedPlanner::add_idm_timed(const data::WorldSnapshot& snap, const std:
   }
 }
 
+namespace {
 // The threads the scorer's parallel parts may use: the caller's setting, one inside an OpenMP team
 // (simulate --jobs runs a planner per thread, each set to one).
-namespace {
 int scorer_threads() { return omp_in_parallel() ? 1 : omp_get_max_threads(); }
 }  // namespace
 
