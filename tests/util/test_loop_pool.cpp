@@ -47,6 +47,21 @@ TEST(LoopPool, RunsEveryIndexExactlyOnce) {
       }
 }
 
+// for_each_item: each item once as its own block, on one thread or two, and inside another pool
+// loop's block every inner item still runs (serially, on that block's thread).
+TEST(LoopPool, ForEachItemRunsEveryItemOnceAlsoNested) {
+  settle();
+  for (int threads : {1, 2})
+    for (int64_t n : {0, 1, 2, 15, 45}) {
+      Counts c(n);
+      for_each_item(n, threads, [&](int64_t i) { c.hits[size_t(i)]++; });
+      for (int64_t i = 0; i < n; ++i) ASSERT_EQ(c.hits[size_t(i)].load(), 1) << "threads " << threads << " item " << i;
+    }
+  Counts inner(6 * 5);
+  for_each_item(6, 2, [&](int64_t i) { for_each_item(5, 2, [&](int64_t j) { inner.hits[size_t(i * 5 + j)]++; }); });
+  for (int64_t k = 0; k < 30; ++k) ASSERT_EQ(inner.hits[size_t(k)].load(), 1) << "item " << k;
+}
+
 TEST(LoopPool, ALoopInsideABlockRunsSerially) {
   settle();
   std::atomic<int> nested_parallel{0}, inner_calls{0};
