@@ -17,11 +17,11 @@ namespace {
 
 const std::string kRoot = TDDM_SOURCE_DIR;
 
-// The keys a staged stage may set apart from the run it stands for: where it runs and on how many
-// threads (the bits do not depend on either), how often it logs, and its start, which the stage
-// chain gives (each stage from the one before's export).
+// The keys a stage may set apart from the hand run it stands for: where it runs and on how many
+// threads (the bits do not depend on either), how often it logs, the wall-clock limit the hand runs
+// never reached, and its start, which the stage chain gives (each stage from the one before's export).
 json comparable(json j) {
-  for (const char* key : {"out", "init", "threads", "time_limit_s", "log", "stages", "progress"}) j.erase(key);
+  for (const char* key : {"out", "init", "threads", "time_limit_s", "log", "stages"}) j.erase(key);
   return j;
 }
 
