@@ -245,9 +245,9 @@ void PdmClosedPlanner::add_idm_timed(const data::WorldSnapshot& snap, const std:
 }
 
 namespace {
-// The threads the scorer's parallel parts may use: the caller's setting, one inside an OpenMP team
-// (simulate --jobs runs a planner per thread, each set to one).
-int scorer_threads() { return omp_in_parallel() ? 1 : omp_get_max_threads(); }
+// The threads the scorer's parallel parts may use: the caller's setting (simulate --jobs runs a
+// planner per thread, each set to one; for_each_item itself stays serial inside an OpenMP team).
+int scorer_threads() { return omp_get_max_threads(); }
 }  // namespace
 
 // The tracks the ego touches now have collided already (and are left out from now on).
@@ -320,7 +320,7 @@ void PdmClosedPlanner::simulate_and_score(const data::WorldSnapshot& snap, const
   for (size_t i = 0; i < proposals_.size(); ++i)
     if (proposals_[i].same_as < 0) distinct.push_back(i);
   const int threads = scorer_threads();
-  const size_t blocks = std::max<size_t>(1, std::min(distinct.size(), size_t(std::max(1, threads))));
+  const size_t blocks = std::max<size_t>(1, std::min(distinct.size(), size_t(threads)));
   while (block_queries_.size() + 1 < blocks) block_queries_.push_back(std::make_unique<LatticeMapQuery>(*snap.map));
   for_each_item(int64_t(blocks), threads, [&](int64_t b) {
     const LatticeMapQuery& query = b == 0 ? *map_query_ : *block_queries_[size_t(b) - 1];

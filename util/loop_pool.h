@@ -10,6 +10,8 @@
 //     next 50 ms and then try the workers again.
 // Which thread runs a block never changes what the block computes, so the bits do not depend on it.
 #pragma once
+#include <omp.h>
+
 #include <cstdint>
 #include <type_traits>
 
@@ -50,7 +52,8 @@ void for_each_item(int64_t n, int threads, F&& f) {
     auto& fn = *static_cast<std::remove_reference_t<F>*>(ctx);
     for (int64_t i = begin; i < end; ++i) fn(i);
   };
-  if (n > 1 && threads > 1 && !in_pool_loop() && LoopPool::get().run(n, n, threads, run_block, &f)) return;
+  if (n > 1 && threads > 1 && !omp_in_parallel() && !in_pool_loop() && LoopPool::get().run(n, n, threads, run_block, &f))
+    return;
   for (int64_t i = 0; i < n; ++i) f(i);
 }
 
