@@ -1,5 +1,6 @@
 #include "nn/registry.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "util/rng.h"
@@ -37,6 +38,25 @@ int64_t Registry::count(const std::string& prefix) const {
   for (const auto& e : store_.entries())
     if (e.name.compare(0, prefix.size(), prefix) == 0) n += e.shape.numel();
   return n;
+}
+
+int Registry::freeze(const std::string& prefix) {
+  frozen_.resize(size_t(store_.count()), false);
+  int n = 0;
+  for (int i = 0; i < store_.count(); ++i)
+    if (store_.entry(i).name.compare(0, prefix.size(), prefix) == 0) frozen_[size_t(i)] = true, ++n;
+  return n;
+}
+
+std::vector<uint8_t> Registry::frozen_mask() const {
+  if (frozen_.empty()) return {};
+  std::vector<uint8_t> mask(size_t(store_.numel()), 0);
+  for (int i = 0; i < store_.count(); ++i)
+    if (frozen_[size_t(i)]) {
+      const auto& e = store_.entry(i);
+      std::fill(mask.begin() + e.offset, mask.begin() + e.offset + e.shape.numel(), uint8_t(1));
+    }
+  return mask;
 }
 
 }  // namespace tddm::nn

@@ -2,6 +2,7 @@
 // ("encoder.lane.mixer.0.token_mlp.fc1.weight"), each with its initializer; finalize() allocates the
 // flat storage and initialize(seed) fills it in declaration order, so a seed fixes every weight.
 #pragma once
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -33,9 +34,17 @@ class Registry {
   // Sum of parameter sizes whose name starts with prefix ("" = all).
   int64_t count(const std::string& prefix = "") const;
 
+  // Frozen parameters enter the tape as constants: no gradient reaches them and no backward runs
+  // for the work that only they need (a frozen pretrained encoder). Returns how many it froze.
+  int freeze(const std::string& prefix);
+  bool frozen(Param p) const { return !frozen_.empty() && frozen_[size_t(p.index)]; }
+  // One flag per value of the flat storage (the optimizer's and the EMA's mask); empty if none frozen.
+  std::vector<uint8_t> frozen_mask() const;
+
  private:
   ag::ParameterStore<float> store_;
   std::vector<Init> inits_;
+  std::vector<bool> frozen_;
 };
 
 // What a forward pass needs besides its inputs: the tape, the parameters, train/eval mode and a
@@ -52,6 +61,7 @@ struct Context {
 
   Var use(Param p) {
     auto& store = params.store();
+    if (params.frozen(p)) return tape.constant(store.value(p));
     if (!grad_base) return store.use(tape, p);
     const auto& e = store.entry(p);
     return tape.param(store.value(p), Tensor<float>(grad_base + e.offset, e.shape));

@@ -110,8 +110,22 @@ void save_safetensors(const std::string& path, const ag::ParameterStore<float>& 
   out.commit();
 }
 
+bool under_any(const std::string& name, const std::vector<std::string>& prefixes) {
+  for (const auto& p : prefixes)
+    if (name.compare(0, p.size(), p) == 0) return true;
+  return false;
+}
+
 json load_safetensors(const std::string& path, ag::ParameterStore<float>& store, std::vector<float>* values,
-                      std::vector<std::string>* missing) {
+                      std::vector<std::string>* missing, const std::vector<std::string>* only) {
+  if (only) {
+    for (const auto& p : *only) {
+      bool names_one = false;
+      for (const auto& e : store.entries()) names_one = names_one || under_any(e.name, {p});
+      TDDM_CHECK(names_one, path, ": the prefix '", p, "' names no parameter of this model");
+    }
+  }
+  const auto wanted = [&](const std::string& name) { return !only || under_any(name, *only); };
   std::ifstream in;
   uint64_t data_start = 0, file_size = 0;
   json header = read_header(path, in, data_start, file_size);
@@ -119,11 +133,15 @@ json load_safetensors(const std::string& path, ag::ParameterStore<float>& store,
   std::vector<float>& dst = values ? *values : store.values();
   dst.resize(size_t(store.numel()));
   for (auto it = header.begin(); it != header.end(); ++it) {
-    if (it.key() == "__metadata__") continue;
+    if (it.key() == "__metadata__" || !wanted(it.key())) continue;
     if (!store.find(it.key()).valid()) fail(path, ": tensor '", it.key(), "' is not a parameter of this model");
   }
   for (const auto& e : store.entries()) {
-    if (!header.contains(e.name) && missing) {
+    if (!wanted(e.name)) {
+      if (missing) missing->push_back(e.name);
+      continue;
+    }
+    if (!header.contains(e.name) && missing && !only) {
       missing->push_back(e.name);
       continue;
     }

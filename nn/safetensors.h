@@ -24,8 +24,14 @@ void save_safetensors(const std::string& path, const ag::ParameterStore<float>& 
 // Loads into the store (or into `values`, laid out like it); every tensor must match by name, shape
 // and dtype, with nothing missing or extra. Returns the metadata. With `missing` given, parameters the
 // file lacks are listed there and keep their values instead of failing (fine-tuning a grown model).
+// With `only` given (name prefixes, each naming at least one parameter), only the parameters under
+// them are loaded, and they must all be in the file; the rest keep their values and the file's other
+// tensors are ignored (a decoder trained afresh on a pretrained encoder).
 json load_safetensors(const std::string& path, ag::ParameterStore<float>& store, std::vector<float>* values = nullptr,
-                      std::vector<std::string>* missing = nullptr);
+                      std::vector<std::string>* missing = nullptr, const std::vector<std::string>* only = nullptr);
+
+// Whether `name` lies under one of the prefixes.
+bool under_any(const std::string& name, const std::vector<std::string>& prefixes);
 
 // The header's "__metadata__" only (cheap: reads the header).
 json read_safetensors_metadata(const std::string& path);

@@ -113,6 +113,8 @@ const Fields<TrainConfig>& train_fields() {
           .add("out", &C::out)
           .add("init", &C::init)
           .add("init_new_parameters", &C::init_new_parameters)
+          .add("init_only", &C::init_only)
+          .add("freeze", &C::freeze)
           .add("nan_policy", &C::nan_policy, one_of({"stop", "skip"}));
   return f;
 }
@@ -171,6 +173,13 @@ void validate(const TrainConfig& c, const std::string& src) {
   const bool generated = c.data.train.empty();
   TDDM_CHECK(!generated || c.data.generate_scenarios > 0, src,
              ": set 'data.train' (scene files) or 'data.generate.scenarios' (> 0) to generate them");
+  TDDM_CHECK(c.init_only.empty() || !c.init.empty(), src, ": key 'init_only' needs 'init' (the folder to load from)");
+  TDDM_CHECK(c.init_only.empty() || !c.init_new_parameters, src,
+             ": keys 'init_only' and 'init_new_parameters' exclude each other (init_only already leaves the rest fresh)");
+  TDDM_CHECK(c.freeze.empty() || !c.init.empty(), src, ": key 'freeze' needs 'init' (it keeps the loaded weights)");
+  for (const auto* key : {&c.init_only, &c.freeze})
+    for (const auto& p : *key)
+      TDDM_CHECK(!p.empty(), src, ": key '", key == &c.init_only ? "init_only" : "freeze", "' holds an empty prefix");
   c.inference.check(src, "inference.");
 }
 

@@ -82,6 +82,8 @@ struct TrainConfig {
   std::string nan_policy = "stop";  // "stop" or "skip"
   std::string init;                 // a model folder whose weights start the run (fine-tuning); "" = fresh
   bool init_new_parameters = false;  // the run's model may add parameters to init's (they start fresh)
+  std::vector<std::string> init_only;  // load only init's parameters under these name prefixes ([] = all)
+  std::vector<std::string> freeze;     // parameters under these name prefixes are not trained
   bool progress = true;
   // Stages (train/stages.h): partial configs laid over this one and trained in turn, each from the
   // one before's exported weights. Empty: one run.

@@ -26,7 +26,8 @@ std::string first_difference(const json& a, const json& b, const std::string& pa
 }
 
 std::vector<std::string> init_from_model_folder(const std::string& dir, const nn::ModelConfig& config,
-                                                nn::TddmModel& model, bool new_parameters) {
+                                                nn::TddmModel& model, bool new_parameters,
+                                                const std::vector<std::string>& only) {
   TDDM_CHECK(fs::is_directory(dir), dir, ": not a model folder (no such directory) for init");
   const std::string cfg_path = (fs::path(dir) / "config.json").string();
   const json folder = load_json_file(cfg_path);
@@ -38,7 +39,10 @@ std::vector<std::string> init_from_model_folder(const std::string& dir, const nn
     nn::load_safetensors(weights, model.params().store(), nullptr, &fresh);
     return fresh;
   }
-  const json a = config.to_json(), b = theirs.to_json();
+  json a = config.to_json(), b = theirs.to_json();
+  bool loads_decoder = false;
+  for (const auto& p : only) loads_decoder = loads_decoder || p.rfind("decoder", 0) == 0 || std::string("decoder").rfind(p, 0) == 0;
+  if (!only.empty() && !loads_decoder) a.erase("decoder"), b.erase("decoder");
   const std::string diff = first_difference(a, b, "");
   if (!diff.empty()) {
     std::string pointer = "/" + diff;
@@ -47,8 +51,13 @@ std::vector<std::string> init_from_model_folder(const std::string& dir, const nn
     fail("init: model key '", diff, "' differs: the run has ", a.contains(p) ? a[p].dump() : "nothing", ", ", cfg_path,
          " has ", b.contains(p) ? b[p].dump() : "nothing");
   }
-  nn::load_safetensors(weights, model.params().store());
-  return {};
+  if (only.empty()) {
+    nn::load_safetensors(weights, model.params().store());
+    return {};
+  }
+  std::vector<std::string> fresh;
+  nn::load_safetensors(weights, model.params().store(), nullptr, &fresh, &only);
+  return fresh;
 }
 
 }  // namespace tddm::train

@@ -19,7 +19,11 @@ void AdamW::step(std::vector<float>& params, const std::vector<float>& grads, do
   float* p = params.data();
   const float* g = grads.data();
   float *m = m_.data(), *v = v_.data();
+  TDDM_CHECK(frozen_.empty() || frozen_.size() == params.size(), "AdamW: a frozen mask of ", frozen_.size(),
+             " values for ", params.size(), " parameters");
+  const uint8_t* frozen = frozen_.empty() ? nullptr : frozen_.data();
   ag::parallel_for(int64_t(params.size()), 8, [&](int64_t i) {
+    if (frozen && frozen[i]) return;
     p[i] *= decay;                                     // decoupled weight decay
     m[i] += (1.0f - b1) * (g[i] - m[i]);               // m = b1 m + (1 - b1) g (torch's lerp)
     v[i] = b2 * v[i] + (1.0f - b2) * g[i] * g[i];      // v = b2 v + (1 - b2) g^2

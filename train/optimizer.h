@@ -19,9 +19,12 @@ class AdamW {
   std::vector<float>& m() { return m_; }
   std::vector<float>& v() { return v_; }
   void set_steps(int64_t t) { t_ = t; }
+  // Values flagged 1 are left as they are: no weight decay, no update (frozen parameters).
+  void set_frozen(std::vector<uint8_t> mask) { frozen_ = std::move(mask); }
 
  private:
   std::vector<float> m_, v_;
+  std::vector<uint8_t> frozen_;
   int64_t t_ = 0;
 };
 

@@ -61,6 +61,9 @@ TrainConfig stage_config(const TrainConfig& base, const std::string& out, size_t
   TDDM_CHECK(k >= 1 && k <= base.stages.size(), "stage ", k, " of a run with ", base.stages.size(), " stages");
   json j = stage_json(base.resolved, base.stages[k - 1]);
   if (k > 1) j["init"] = stage_model_dir(out, k - 1);
+  // A later stage continues the whole model of the one before: the base's init_only chose what stage 1
+  // loads, not what later stages drop (freeze, by contrast, carries over unless a stage sets it).
+  if (k > 1 && !base.stages[k - 1].contains("init_only")) j["init_only"] = json::array();
   return train_config_from_json(j, cat(out, " stage ", k));
 }
 

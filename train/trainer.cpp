@@ -90,11 +90,19 @@ Trainer::Trainer(TrainConfig cfg, RunData files, std::string out, bool resume) :
   model_ = std::make_unique<nn::TddmModel>(s.cfg.model);
   model_->initialize(s.cfg.seed);
   if (!resume && !s.cfg.init.empty()) {
-    const auto fresh = init_from_model_folder(s.cfg.init, s.cfg.model, *model_, s.cfg.init_new_parameters);
-    for (const auto& name : fresh) std::fprintf(stderr, "init: %s is not in %s: it starts fresh\n", name.c_str(), s.cfg.init.c_str());
+    const auto fresh =
+        init_from_model_folder(s.cfg.init, s.cfg.model, *model_, s.cfg.init_new_parameters, s.cfg.init_only);
+    if (s.cfg.init_only.empty())
+      for (const auto& name : fresh) std::fprintf(stderr, "init: %s is not in %s: it starts fresh\n", name.c_str(), s.cfg.init.c_str());
+    else
+      std::fprintf(stderr, "init: %d tensors from %s, %zu start fresh (init_only)\n",
+                   model_->params().store().count() - int(fresh.size()), s.cfg.init.c_str(), fresh.size());
   }
+  for (const auto& prefix : s.cfg.freeze)
+    TDDM_CHECK(model_->params().freeze(prefix) > 0, "train: key 'freeze': the prefix '", prefix, "' names no parameter");
   ema_ = model_->params().store().values();
   s.adam = AdamW(ema_.size());
+  s.adam.set_frozen(model_->params().frozen_mask());
   s.step = std::make_unique<ShardedStep>(*model_, *s.objective, s.cfg.shards);
   const bool writer = dist::world().rank == 0;  // under MPI only rank 0 writes files and prints
 
