@@ -11,8 +11,25 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 TDDM=${1:-build/tddm}
 SWEEPS=experiments/sweeps
-COMMON=(--seeds 3 --jobs 2 --threads 2 --quiet)
+COMMON=(--seeds 3 --quiet)
 grep -m1 "model name" /proc/cpuinfo
+
+# sweep ARGS...: every cell one after another, each training on both cores.
+in_turn() { "$TDDM" sweep "$@" "${COMMON[@]}" --jobs 2 --threads 2; }
+# in_pairs CELLS ARGS...: cells 0 .. CELLS-1 in two processes of one thread each (even cells in one,
+# odd in the other; cells sharing a training must not be split, which holds here: the only shared
+# trainings are the probe's, already trained), then one call on both cores for anything left, which
+# also writes results.md over the whole ledger. Which of the two finishes a grid sooner on a 2-core
+# machine is measured in experiments/results/ablations.md.
+in_pairs() {
+  local cells=$1
+  shift
+  for first in 0 1; do
+    (for ((k = first; k < cells; k += 2)); do "$TDDM" sweep "$@" "${COMMON[@]}" --cell "$k" --jobs 1 --threads 1; done) &
+  done
+  wait
+  in_turn "$@"
+}
 
 reuse_probe() {  # DIR: the probe's trained models, if any, as DIR's
   mkdir -p "$1/runs"
@@ -24,19 +41,18 @@ reuse_probe() {  # DIR: the probe's trained models, if any, as DIR's
 
 # Table 4: the CFG scale is sampler-only, so this is evaluation only (one training per seed).
 reuse_probe "$SWEEPS/table4-shared"
-"$TDDM" sweep --config configs/train/sweep_decoder.json --grid inference.cfg_scale=0.75,1.0,1.25,1.5,1.75 \
-  --eval val14,test14-hard --modes nr --baseline inference.cfg_scale=1.25 --out "$SWEEPS/table4-shared" "${COMMON[@]}"
+in_turn --config configs/train/sweep_decoder.json --grid inference.cfg_scale=0.75,1.0,1.25,1.5,1.75 \
+  --eval val14,test14-hard --modes nr --baseline inference.cfg_scale=1.25 --out "$SWEEPS/table4-shared"
 
 # Table 2: presets id1..id6 (id5 and id6 differ only in inference.asymmetric_cfg: one training); R for
 # id1 and id6. results.md reports every cell of the ledger, whichever call wrote it last.
 PRESETS=$(ls configs/ablation/shared/id*.json | paste -sd,)
 reuse_probe "$SWEEPS/table2-shared"
-"$TDDM" sweep --preset "$PRESETS" --eval val14,test14-hard --modes nr --baseline id6 \
-  --out "$SWEEPS/table2-shared" "${COMMON[@]}"
-"$TDDM" sweep --preset configs/ablation/shared/id1.json,configs/ablation/shared/id6.json --eval val14,test14-hard \
-  --modes r --baseline id6 --out "$SWEEPS/table2-shared" "${COMMON[@]}"
+in_pairs 4 --preset "$PRESETS" --eval val14,test14-hard --modes nr --baseline id6 --out "$SWEEPS/table2-shared"
+in_turn --preset configs/ablation/shared/id1.json,configs/ablation/shared/id6.json --eval val14,test14-hard \
+  --modes r --baseline id6 --out "$SWEEPS/table2-shared"
 
 # Table 3: the token count N (groups 2; N = 1 has one group).
 reuse_probe "$SWEEPS/table3-shared"
-"$TDDM" sweep --config configs/train/sweep_decoder.json --grid model.decoder.segments=1,2,4,8,16 \
-  --eval val14,test14-hard --modes nr --baseline model.decoder.segments=4 --out "$SWEEPS/table3-shared" "${COMMON[@]}"
+in_pairs 5 --config configs/train/sweep_decoder.json --grid model.decoder.segments=1,2,4,8,16 \
+  --eval val14,test14-hard --modes nr --baseline model.decoder.segments=4 --out "$SWEEPS/table3-shared"
