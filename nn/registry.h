@@ -38,7 +38,8 @@ class Registry {
   // for the work that only they need (a frozen pretrained encoder). Returns how many it froze.
   int freeze(const std::string& prefix);
   bool frozen(Param p) const { return !frozen_.empty() && frozen_[size_t(p.index)]; }
-  // One flag per value of the flat storage (the optimizer's and the EMA's mask); empty if none frozen.
+  // One flag per value of the flat storage (the optimizer's mask: an EMA of a value that never moves
+  // stays equal to it); empty if none frozen.
   std::vector<uint8_t> frozen_mask() const;
 
  private:
