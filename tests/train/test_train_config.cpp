@@ -190,34 +190,38 @@ TEST(Ablation, PresetsChangeExactlyTheirSwitches) {
   };
   const Row rows[] = {{1, false, false, false}, {4, false, false, false}, {4, true, false, false},
                       {4, false, true, false},  {4, true, true, false},   {4, true, true, true}};
-  const TrainConfig base = load_train_config(kRoot + "/configs/train/small.json", {});
-  for (int id = 1; id <= 6; ++id) {
-    const Row& r = rows[id - 1];
-    const TrainConfig c = load_train_config(kRoot + "/configs/ablation/id" + std::to_string(id) + ".json", {});
-    SCOPED_TRACE("id" + std::to_string(id));
-    EXPECT_EQ(c.model.decoder.segments, r.tokenization);
-    EXPECT_EQ(c.model.decoder.groups, r.tokenization == 1 ? 1 : 2);
-    EXPECT_EQ(c.model.decoder.td_adaln, r.td);
-    EXPECT_EQ(c.objective.independent_noise, r.independent);
-    EXPECT_EQ(c.inference.asymmetric_cfg, r.asymmetric);
-    EXPECT_EQ(c.resolved["inference"]["asymmetric_cfg"], r.asymmetric);  // stored with the run
-    // Everything else is the small config's.
-    json a = c.resolved, b = base.resolved;
-    for (json* x : {&a, &b}) {
-      x->erase("out"), (*x)["diffusion"].erase("independent_noise"), (*x)["inference"].erase("asymmetric_cfg");
-      (*x)["model"]["decoder"].erase("segments"), (*x)["model"]["decoder"].erase("groups"), (*x)["model"]["decoder"].erase("td_adaln");
+  // The small config's presets, and the shared-encoder protocol's (experiments/results/ablations.md).
+  for (const auto& [dir, base_file] : {std::pair<std::string, std::string>{"ablation", "train/small.json"},
+                                       {"ablation/shared", "train/sweep_decoder.json"}}) {
+    const TrainConfig base = load_train_config(kRoot + "/configs/" + base_file, {});
+    for (int id = 1; id <= 6; ++id) {
+      const Row& r = rows[id - 1];
+      const TrainConfig c = load_train_config(kRoot + "/configs/" + dir + "/id" + std::to_string(id) + ".json", {});
+      SCOPED_TRACE(dir + "/id" + std::to_string(id));
+      EXPECT_EQ(c.model.decoder.segments, r.tokenization);
+      EXPECT_EQ(c.model.decoder.groups, r.tokenization == 1 ? 1 : 2);
+      EXPECT_EQ(c.model.decoder.td_adaln, r.td);
+      EXPECT_EQ(c.objective.independent_noise, r.independent);
+      EXPECT_EQ(c.inference.asymmetric_cfg, r.asymmetric);
+      EXPECT_EQ(c.resolved["inference"]["asymmetric_cfg"], r.asymmetric);  // stored with the run
+      // Everything else is the base config's.
+      json a = c.resolved, b = base.resolved;
+      for (json* x : {&a, &b}) {
+        x->erase("out"), (*x)["diffusion"].erase("independent_noise"), (*x)["inference"].erase("asymmetric_cfg");
+        (*x)["model"]["decoder"].erase("segments"), (*x)["model"]["decoder"].erase("groups"), (*x)["model"]["decoder"].erase("td_adaln");
+      }
+      EXPECT_EQ(a.dump(), b.dump());
+      // The model's inputs: per-group timesteps are equal exactly when independent noise is off.
+      const int M = c.model.decoder.anchors, G = c.model.decoder.groups;
+      const auto anchors = ramp_anchors(M);
+      Objective obj(c, anchors, {-0.5f, 0, 1, 0});
+      Rng rng(1);
+      const NoisedInputs in = obj.noise(batch_near(anchors, {0, 1, 2, 3}), rng);
+      bool all_equal = true;
+      for (int i = 0; i < 4 * M; ++i)
+        for (int g = 1; g < G; ++g) all_equal = all_equal && in.t[i * G + g] == in.t[i * G];
+      if (G > 1) EXPECT_EQ(all_equal, !r.independent);
     }
-    EXPECT_EQ(a.dump(), b.dump());
-    // The model's inputs: per-group timesteps are equal exactly when independent noise is off.
-    const int M = c.model.decoder.anchors, G = c.model.decoder.groups;
-    const auto anchors = ramp_anchors(M);
-    Objective obj(c, anchors, {-0.5f, 0, 1, 0});
-    Rng rng(1);
-    const NoisedInputs in = obj.noise(batch_near(anchors, {0, 1, 2, 3}), rng);
-    bool all_equal = true;
-    for (int i = 0; i < 4 * M; ++i)
-      for (int g = 1; g < G; ++g) all_equal = all_equal && in.t[i * G + g] == in.t[i * G];
-    if (G > 1) EXPECT_EQ(all_equal, !r.independent);
   }
 }
 
