@@ -29,15 +29,11 @@ void parallel_for(int64_t n, int64_t cost_per_item, F&& f) {
   constexpr int64_t kWorthIt = int64_t(1) << 17, kBlockCost = int64_t(1) << 15, kMaxBlocks = 64;
   const int64_t work = n * std::max<int64_t>(1, cost_per_item);
   const int threads = omp_get_max_threads();
-  if (n > 1 && work >= kWorthIt && threads > 1 && !omp_in_parallel() && !in_pool_loop()) {
+  if (work >= kWorthIt) {
     // Blocks of about kBlockCost each, at least one per thread and at most kMaxBlocks: small blocks
     // bound how long the caller waits for a worker descheduled in the middle of one.
     const int64_t blocks = std::min({n, kMaxBlocks, std::max<int64_t>(threads, work / kBlockCost)});
-    auto run_block = [](void* ctx, int64_t begin, int64_t end) {
-      auto& fn = *static_cast<std::remove_reference_t<F>*>(ctx);
-      for (int64_t i = begin; i < end; ++i) fn(i);
-    };
-    if (LoopPool::get().run(n, blocks, threads, run_block, &f)) return;
+    if (run_on_pool(n, blocks, threads, f)) return;
   }
   for (int64_t i = 0; i < n; ++i) f(i);
 }

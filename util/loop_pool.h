@@ -43,17 +43,25 @@ class LoopPool {
 // True on a thread while it runs a pool loop's block: a loop inside it runs serially.
 bool in_pool_loop();
 
+// f(i) for i in [0, n) in `blocks` blocks on the pool (the one trampoline from LoopPool's function
+// pointer to a callable). Returns false, running nothing, where the pool cannot take the loop: inside a
+// pool loop or an OpenMP team (the caller then runs it serially), or when LoopPool::run refuses it.
+template <class F>
+bool run_on_pool(int64_t n, int64_t blocks, int threads, F& f) {
+  if (n <= 1 || threads <= 1 || omp_in_parallel() || in_pool_loop()) return false;
+  auto run_block = [](void* ctx, int64_t begin, int64_t end) {
+    auto& fn = *static_cast<F*>(ctx);
+    for (int64_t i = begin; i < end; ++i) fn(i);
+  };
+  return LoopPool::get().run(n, blocks, threads, run_block, &f);
+}
+
 // f(i) for i in [0, n), item i as one block, on the caller and up to threads - 1 of the pool's workers
 // (serially with one thread, inside a pool loop or an OpenMP team, or when the pool is taken): for a
 // few coarse items such as a planner's proposals. What f(i) computes must not depend on the thread.
 template <class F>
 void for_each_item(int64_t n, int threads, F&& f) {
-  auto run_block = [](void* ctx, int64_t begin, int64_t end) {
-    auto& fn = *static_cast<std::remove_reference_t<F>*>(ctx);
-    for (int64_t i = begin; i < end; ++i) fn(i);
-  };
-  if (n > 1 && threads > 1 && !omp_in_parallel() && !in_pool_loop() && LoopPool::get().run(n, n, threads, run_block, &f))
-    return;
+  if (run_on_pool(n, n, threads, f)) return;
   for (int64_t i = 0; i < n; ++i) f(i);
 }
 
