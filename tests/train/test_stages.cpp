@@ -188,3 +188,22 @@ TEST(Stages, AStageMayGrowTheModelAndIsCheckedBeforeTraining) {
     EXPECT_NE(std::string(e.what()).find("of another shape"), std::string::npos) << e.what();
   }
 }
+
+// init_only picks what stage 1 loads; a later stage continues the whole model of the one before
+// (unless it names its own init_only), while freeze carries over to every stage.
+TEST(Stages, InitOnlyIsStageOnesAndFreezeCarriesOver) {
+  json j = two_stage();
+  j["init"] = "some/model";
+  j["init_only"] = {"encoder."};
+  j["freeze"] = {"encoder."};
+  const train::TrainConfig base = train::train_config_from_json(j, "partial");
+  const train::TrainConfig first = train::stage_config(base, "out", 1), second = train::stage_config(base, "out", 2);
+  EXPECT_EQ(first.init, "some/model");
+  EXPECT_EQ(first.init_only, std::vector<std::string>{"encoder."});
+  EXPECT_EQ(second.init, train::stage_dir("out", 1) + "/model");
+  EXPECT_TRUE(second.init_only.empty());
+  EXPECT_EQ(second.freeze, std::vector<std::string>{"encoder."});
+  j["stages"][1]["init_only"] = {"decoder."};
+  EXPECT_EQ(train::stage_config(train::train_config_from_json(j, "partial"), "out", 2).init_only,
+            std::vector<std::string>{"decoder."});
+}
