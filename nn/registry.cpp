@@ -44,7 +44,7 @@ int Registry::freeze(const std::string& prefix) {
   frozen_.resize(size_t(store_.count()), false);
   int n = 0;
   for (int i = 0; i < store_.count(); ++i)
-    if (store_.entry(i).name.compare(0, prefix.size(), prefix) == 0) frozen_[size_t(i)] = true, ++n;
+    if (store_.entry(i).name.starts_with(prefix)) frozen_[size_t(i)] = true, ++n;
   return n;
 }
 

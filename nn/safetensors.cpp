@@ -111,19 +111,15 @@ void save_safetensors(const std::string& path, const ag::ParameterStore<float>& 
 }
 
 bool under_any(const std::string& name, const std::vector<std::string>& prefixes) {
-  for (const auto& p : prefixes)
-    if (name.compare(0, p.size(), p) == 0) return true;
-  return false;
+  return std::any_of(prefixes.begin(), prefixes.end(), [&](const std::string& p) { return name.starts_with(p); });
 }
 
 json load_safetensors(const std::string& path, ag::ParameterStore<float>& store, std::vector<float>* values,
                       std::vector<std::string>* missing, const std::vector<std::string>* only) {
   if (only) {
-    for (const auto& p : *only) {
-      bool names_one = false;
-      for (const auto& e : store.entries()) names_one = names_one || under_any(e.name, {p});
-      TDDM_CHECK(names_one, path, ": the prefix '", p, "' names no parameter of this model");
-    }
+    for (const auto& p : *only)
+      TDDM_CHECK(std::any_of(store.entries().begin(), store.entries().end(), [&](const auto& e) { return e.name.starts_with(p); }),
+                 path, ": the prefix '", p, "' names no parameter of this model");
   }
   const auto wanted = [&](const std::string& name) { return !only || under_any(name, *only); };
   std::ifstream in;

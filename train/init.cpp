@@ -41,7 +41,7 @@ std::vector<std::string> init_from_model_folder(const std::string& dir, const nn
   }
   json a = config.to_json(), b = theirs.to_json();
   bool loads_decoder = false;
-  for (const auto& p : only) loads_decoder = loads_decoder || p.rfind("decoder", 0) == 0 || std::string("decoder").rfind(p, 0) == 0;
+  for (const auto& p : only) loads_decoder = loads_decoder || p.starts_with("decoder") || std::string("decoder").starts_with(p);
   if (!only.empty() && !loads_decoder) a.erase("decoder"), b.erase("decoder");
   const std::string diff = first_difference(a, b, "");
   if (!diff.empty()) {

@@ -13,7 +13,6 @@
 #include <omp.h>
 
 #include <cstdint>
-#include <type_traits>
 
 namespace tddm {
 
