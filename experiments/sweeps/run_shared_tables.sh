@@ -16,21 +16,6 @@ grep -m1 "model name" /proc/cpuinfo
 
 # sweep ARGS...: every cell one after another, each training on both cores.
 in_turn() { "$TDDM" sweep "$@" "${COMMON[@]}" --jobs 2 --threads 2; }
-# in_pairs CELLS ARGS...: cells 0 .. CELLS-1 in two processes of one thread each (even cells in one,
-# odd in the other; cells sharing a training must not be split, which holds here: the only shared
-# trainings are the probe's, already trained), then one call on both cores for anything left, which
-# also writes results.md over the whole ledger. Which of the two finishes a grid sooner on a 2-core
-# machine is measured in experiments/results/ablations.md.
-in_pairs() {
-  local cells=$1
-  shift
-  for first in 0 1; do
-    (for ((k = first; k < cells; k += 2)); do "$TDDM" sweep "$@" "${COMMON[@]}" --cell "$k" --jobs 1 --threads 1; done) &
-  done
-  wait
-  in_turn "$@"
-}
-
 reuse_probe() {  # DIR: the probe's trained models, if any, as DIR's
   mkdir -p "$1/runs"
   for run in "$SWEEPS"/spread-decoder-8000/runs/*/; do
@@ -48,11 +33,11 @@ in_turn --config configs/train/sweep_decoder.json --grid inference.cfg_scale=0.7
 # id1 and id6. results.md reports every cell of the ledger, whichever call wrote it last.
 PRESETS=$(ls configs/ablation/shared/id*.json | paste -sd,)
 reuse_probe "$SWEEPS/table2-shared"
-in_pairs 4 --preset "$PRESETS" --eval val14,test14-hard --modes nr --baseline id6 --out "$SWEEPS/table2-shared"
+in_turn --preset "$PRESETS" --eval val14,test14-hard --modes nr --baseline id6 --out "$SWEEPS/table2-shared"
 in_turn --preset configs/ablation/shared/id1.json,configs/ablation/shared/id6.json --eval val14,test14-hard \
   --modes r --baseline id6 --out "$SWEEPS/table2-shared"
 
 # Table 3: the token count N (groups 2; N = 1 has one group).
 reuse_probe "$SWEEPS/table3-shared"
-in_pairs 5 --config configs/train/sweep_decoder.json --grid model.decoder.segments=1,2,4,8,16 \
+in_turn --config configs/train/sweep_decoder.json --grid model.decoder.segments=1,2,4,8,16 \
   --eval val14,test14-hard --modes nr --baseline model.decoder.segments=4 --out "$SWEEPS/table3-shared"
